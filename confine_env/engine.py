@@ -1,0 +1,245 @@
+"""``BatchEngine``: B independent episodes of one scenario, stepped together.
+
+The single env is ``BatchEngine(num_envs=1)``, the vector env uses ``num_envs=B`` and the
+analysis tools drive it directly. The physics is in :mod:`confine_env.kernels`, the observation
+in :mod:`confine_env.observations` and the reward in :mod:`confine_env.rewards`; this class only
+holds the state and calls them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from confine_env import kernels, rewards
+from confine_env.observations import ENCODINGS, encode_into, encoding_constants, observation_size
+from confine_env.params import Scenario, check_range
+from confine_env.trajectories import _eval_series
+
+__all__ = ["BatchEngine", "StepResult", "REASONS", "check_action", "sample_followers"]
+
+REASON_NONE, REASON_ESCAPED, REASON_INTEGRATION = 0, 1, 2
+REASONS = {REASON_NONE: None, REASON_ESCAPED: "follower_escaped", REASON_INTEGRATION: "integration_failed"}
+_OPTION_KEYS = ("followers", "leader", "init_radius")
+
+
+@dataclass
+class StepResult:
+    """Per-lane results of one batched step (all arrays of leading size B)."""
+
+    obs: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    cost: np.ndarray
+    reason: np.ndarray
+
+
+def sample_followers(rng: np.random.Generator, n: int, radius: float, center: np.ndarray) -> np.ndarray:
+    """``(N, 4)`` absolute states drawn uniformly from the 4-ball of ``radius`` about
+    ``(center, 0, 0)`` (PAPER-NOTES, errata 4 and 5)."""
+    g = rng.standard_normal((n, 4))
+    g /= np.linalg.norm(g, axis=1, keepdims=True)
+    r = radius * rng.random(n) ** 0.25
+    states = g * r[:, None]
+    states[:, 0:2] += center
+    return states
+
+
+class BatchEngine:
+    """Batched state, reset and step. Not a Gymnasium env itself: the envs wrap it."""
+
+    def __init__(self, scenario: Scenario, num_envs: int = 1, encoding: str = "plain"):
+        if encoding not in ENCODINGS:
+            raise ValueError(f"observation_encoding must be one of {ENCODINGS}, got {encoding!r}")
+        check_range("num_envs", num_envs, 1, None, integer=True)
+        self.scenario = scenario
+        self.encoding = encoding
+        self.num_envs = int(num_envs)
+        n, b = scenario.n_followers, self.num_envs
+        self.n_followers = n
+        self.obs_size = observation_size(n)
+        self.kernel_args = kernels.kernel_args(scenario.physics, n, scenario.rtol, scenario.atol)
+        self.fol = np.zeros((4, n, b))
+        self.leader = np.zeros((2, b))
+        self.leader_vel = np.zeros((2, b))
+        self.t = np.zeros(b)
+        self.steps = np.zeros(b, dtype=np.int64)
+        self.h = np.full(b, scenario.dt)
+        self.confined = np.ones(b, dtype=bool)
+        self.substeps = np.zeros(b, dtype=np.int64)
+        self.target_pos = np.zeros((2, b))
+        self.target_vel = np.zeros((2, b))
+        self._series = scenario.trajectory.series()
+        self._no_series = (np.zeros(2), np.zeros(2), np.zeros((2, 0)), np.zeros((2, 0)), np.zeros(0))
+        self._empty = np.zeros((2, b))
+        self._reward_args = (float(scenario.physics.R), float(scenario.outside_penalty),
+                             float(scenario.keepout_penalty), float(scenario.escape_factor))
+        self._obs_args = (*encoding_constants(scenario), encoding == "sorted")
+
+    # ----------------------------------------------------------------- target
+    def target(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Target position and velocity ``(2, B)`` at times ``t``."""
+        sc = self.scenario
+        theta = t / sc.T
+        return sc.trajectory.position(theta), sc.trajectory.derivative(theta) / sc.T
+
+    # ------------------------------------------------------------------ reset
+    def initial_state(self, rng: np.random.Generator, options: dict | None) -> tuple[np.ndarray, np.ndarray]:
+        """Draw (or take from ``options``) one episode's ``(N, 4)`` followers and ``(2,)`` leader."""
+        sc = self.scenario
+        options = {} if options is None else dict(options)
+        unknown = set(options) - set(_OPTION_KEYS)
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; accepted: {list(_OPTION_KEYS)}")
+        center = sc.trajectory.position(np.zeros(1))[:, 0]
+        radius = options.get("init_radius", sc.init_radius)
+        check_range("options['init_radius']", radius, 0.0, None)
+        followers = sample_followers(rng, self.n_followers, float(radius), center)
+        phase = sc.leader_start_phase
+        if phase is None:
+            phase = rng.uniform(0.0, 2.0 * math.pi)
+        leader = center + sc.orbit_radius * np.array([math.cos(phase), math.sin(phase)])
+        if options.get("followers") is not None:
+            followers = _as_finite(options["followers"], (self.n_followers, 4), "options['followers']")
+        if options.get("leader") is not None:
+            leader = _as_finite(options["leader"], (2,), "options['leader']")
+        if np.any(np.hypot(*(followers[:, 0:2] - leader).T) <= 0.0):
+            raise ValueError("options: a follower may not start exactly on the leader")
+        return followers, leader
+
+    def reset_lane(self, lane: int, followers: np.ndarray, leader: np.ndarray) -> None:
+        self.fol[:, :, lane] = followers.T
+        self.leader[:, lane] = leader
+        self.leader_vel[:, lane] = 0.0
+        self.t[lane] = 0.0
+        self.steps[lane] = 0
+        self.h[lane] = self.scenario.dt
+        self.substeps[lane] = 0
+        pos, vel = self.target(self.t[lane : lane + 1])
+        self.target_pos[:, lane] = pos[:, 0]
+        self.target_vel[:, lane] = vel[:, 0]
+        R = self.scenario.physics.R
+        d = np.hypot(*(followers[:, 0:2] - pos[:, 0]).T)
+        self.confined[lane] = bool(np.all(d < R) and np.hypot(*(leader - pos[:, 0])) >= R)
+
+    # ------------------------------------------------------------------- step
+    def step(self, action: np.ndarray) -> StepResult:
+        """Advance every lane by one control interval. ``action`` is ``(B, 2)`` and finite;
+        components are clipped to [-1, 1] (the nearest admissible action)."""
+        sc = self.scenario
+        b = self.num_envs
+        vel = np.clip(action, -1.0, 1.0).T * sc.leader_max_speed
+        res = StepResult(np.empty((b, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
+                         np.empty(b, dtype=bool), np.empty(b), np.empty(b, dtype=np.int8))
+        if self._series is None:  # a Python trajectory: evaluate it at the step's end first
+            theta = (self.t + sc.dt) / sc.T
+            pre_pos, pre_vel = sc.trajectory.position(theta), sc.trajectory.derivative(theta)
+        else:
+            pre_pos = pre_vel = self._empty
+        series = self._series or self._no_series
+        _advance(self.fol, self.leader, self.leader_vel, np.ascontiguousarray(vel), self.t, self.steps,
+                 self.h, self.confined, self.target_pos, self.target_vel, self.substeps,
+                 sc.dt, sc.max_steps, self.kernel_args, self._series is not None, series, sc.T,
+                 pre_pos, pre_vel, self._reward_args, self._obs_args,
+                 res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason)
+        return res
+
+    def observe(self) -> np.ndarray:
+        out = np.empty((self.num_envs, self.obs_size), dtype=np.float32)
+        encode_into(self.fol, self.leader, self.leader_vel, self.target_pos, self.target_vel, self.t,
+                    *self._obs_args, out)
+        return out
+
+    def lane_info(self, lane: int, cost: float = 0.0, reason: int = REASON_NONE) -> dict:
+        """The ``info`` dict of one lane: raw physical state and the Definition's status."""
+        return {
+            "t": float(self.t[lane]),
+            "followers": self.fol[:, :, lane].T.copy(),
+            "leader": self.leader[:, lane].copy(),
+            "leader_velocity": self.leader_vel[:, lane].copy(),
+            "target": self.target_pos[:, lane].copy(),
+            "confined": bool(self.confined[lane]),
+            "cost": float(cost),
+            "termination_reason": REASONS[int(reason)],
+            "substeps": int(self.substeps[lane]),
+        }
+
+
+@numba.njit(cache=True, nogil=True)
+def _advance(fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, target_vel, substeps,
+             dt, max_steps, kargs, use_series, series, T, pre_pos, pre_vel, reward_args, obs_args,
+             obs, reward, cost, terminated, truncated, reason):
+    """One control step for every lane: physics, then target, outcome and observation, fused."""
+    B = fol.shape[2]
+    rel0 = np.empty((2, B))
+    for b in range(B):
+        rel0[0, b] = leader[0, b] - target_pos[0, b]
+        rel0[1, b] = leader[1, b] - target_pos[1, b]
+    status = np.zeros(B, dtype=np.int8)
+    kernels.integrate_into(fol, leader, vel, dt, h, kargs, status, substeps)
+    theta = np.empty(B)
+    for b in range(B):
+        ok = status[b] == kernels.STATUS_OK
+        if ok:
+            t[b] += dt
+            leader[0, b] += vel[0, b] * dt
+            leader[1, b] += vel[1, b] * dt
+            leader_vel[0, b] = vel[0, b]
+            leader_vel[1, b] = vel[1, b]
+        steps[b] += 1
+        theta[b] = t[b] / T
+    if use_series:
+        pos = np.empty((2, B))
+        tv = np.empty((2, B))
+        _eval_series(theta, series[0], series[1], series[2], series[3], series[4], pos, tv)
+    else:
+        pos = pre_pos
+        tv = pre_vel
+    for b in range(B):
+        if status[b] == kernels.STATUS_OK:
+            for c in range(2):
+                target_pos[c, b] = pos[c, b]
+                target_vel[c, b] = tv[c, b] / T
+    escaped = np.empty(B, dtype=np.bool_)
+    rewards.step_outcome(fol, rel0, leader, target_pos, reward_args[0], reward_args[1], reward_args[2],
+                         reward_args[3], reward, cost, confined, escaped)
+    for b in range(B):
+        if status[b] != kernels.STATUS_OK:
+            reason[b] = REASON_INTEGRATION
+        elif escaped[b]:
+            reason[b] = REASON_ESCAPED
+        else:
+            reason[b] = REASON_NONE
+        terminated[b] = reason[b] != REASON_NONE
+        truncated[b] = steps[b] >= max_steps
+    encode_into(fol, leader, leader_vel, target_pos, target_vel, t, obs_args[0], obs_args[1], obs_args[2],
+                obs_args[3], obs_args[4], obs)
+
+
+def _as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a float array of shape {shape}") from exc
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
+    """The action as float64 of ``shape``; ``ValueError`` if its shape is wrong or it is not finite."""
+    try:
+        arr = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"action must be a float array of shape {shape}, got {action!r}") from exc
+    if arr.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"action must be finite (no NaN or inf), got {arr}")
+    return arr

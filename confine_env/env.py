@@ -1,0 +1,156 @@
+"""``ConfineEnv``: the single-leader Gymnasium environment, a batch of one over the engine."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from confine_env.engine import BatchEngine, check_action
+from confine_env.observations import observation_space
+from confine_env.scenarios import make_scenario
+
+__all__ = ["ConfineEnv"]
+
+
+class ConfineEnv(gym.Env):
+    """One repulsive leader confines N damped double-integrator followers about a moving target.
+
+    ## Description
+    Elamvazhuthi, Wilson and Berman, "Confinement Control of Double Integrators using Partially
+    Periodic Leader Trajectories". Followers obey eq:MainSys,
+    ``dv_i/dt = A (p_i - p_l) / |p_i - p_l|^(2 alpha) - k v_i``; the leader can only push. The
+    task is the paper's Definition of R-confinement about ``gamma(t/T)``: keep every follower
+    strictly within R of the target while the leader stays at least R away from it. The action
+    is the leader's velocity, held over each control interval ``dt``; the followers are
+    integrated with an error-controlled Dormand-Prince 5(4) scheme (local tolerance 1e-10,
+    agreement with DOP853 at rtol 1e-12 to better than 1e-6 over a whole Case 1 episode).
+
+    ## Action Space
+    ``Box(-1, 1, (2,), float32)``: the leader velocity divided by ``leader_max_speed``. Finite
+    actions outside the box act as the nearest admissible action (component-wise clip). NaN,
+    inf or a wrong shape raise ``ValueError``.
+
+    ## Observation Space
+    ``Box(low, high, (7 + 4N,), float32)``, all relative to the target:
+
+    | Num | Observation | Min | Max |
+    |---|---|---|---|
+    | 0, 1 | leader position minus target, / R | -10 | 10 |
+    | 2, 3 | target velocity gamma'(t/T) / T, / leader_max_speed | -10 | 10 |
+    | 4, 5 | leader velocity applied in the last step, / leader_max_speed | -1 | 1 |
+    | 6 | elapsed fraction of the horizon, t / horizon | 0 | 1 |
+    | 7 + 4i, 8 + 4i | follower i position minus target, / R | -10 | 10 |
+    | 9 + 4i, 10 + 4i | follower i velocity, / velocity_scale | -10 | 10 |
+
+    ``velocity_scale = R sqrt(A (alpha - 1)) / R^alpha``. Values beyond the bounds are clipped.
+    ``observation_encoding="sorted"`` lists followers by decreasing distance from the target
+    (invariant to follower labels).
+
+    ## Rewards
+    Per step, with ``d_i`` the follower-target distances after the step:
+    ``r = mean_i 1[d_i < R] - outside_penalty * mean_i min(max(0, d_i/R - 1), escape_factor - 1)
+    - keepout_penalty * cost``. ``info["cost"]`` is 1 when the leader came closer than R to the
+    target at any time during the step (exact on the step's chord), else 0: the constrained-RL
+    convention. ``keepout_penalty`` defaults to 0.
+
+    ## Starting State
+    Followers are drawn uniformly from the 4-ball of radius ``init_radius`` about
+    ``(gamma(0), 0, 0)`` in ``(x, y, v_x, v_y)`` (PAPER-NOTES, errata 4 and 5). The leader starts on
+    its orbit circle of radius ``rho = R / cos(omega dt / 2)`` about gamma(0), at angle
+    ``leader_start_phase`` (random if ``None``). ``reset(options=...)`` accepts ``"followers"``
+    ((N, 4) absolute states), ``"leader"`` ((2,)) and ``"init_radius"``.
+
+    ## Episode End
+    Termination: a follower is farther than ``escape_factor * R`` from the target
+    (``info["termination_reason"] == "follower_escaped"``), or the integrator could not meet its
+    tolerance (``"integration_failed"``; the state is left at the start of the step and no NaN
+    is ever returned). Truncation: after ``ceil(horizon / dt)`` steps; ``horizon`` defaults to
+    the scenario's T (the paper's final time). The env truncates itself because the step count
+    depends on ``dt`` and the scenario.
+
+    ``info`` always carries ``"t"``, ``"followers"`` ((N, 4) absolute ``[x, y, vx, vy]``),
+    ``"leader"`` (2,), ``"leader_velocity"`` (2,, physical units), ``"target"`` (2,),
+    ``"confined"`` (whether the Definition has held at every control instant and on every
+    leader chord so far), ``"cost"``, ``"termination_reason"`` and ``"substeps"``.
+
+    ## Arguments
+    ``gym.make("confine_env/Confine-v0", scenario="case1", render_mode=None,
+    observation_encoding="plain", **overrides)``. ``scenario`` is ``"case1"``, ``"case2"``,
+    ``"pheeno"`` or a :class:`~confine_env.params.Scenario`. ``overrides`` are any field of
+    :class:`~confine_env.params.Physics` (``A``, ``k``, ``alpha``, ``R``, consensus gains, ``graph``)
+    or :class:`~confine_env.params.Scenario` (``n_followers``, ``init_radius``, ``dt``, ``horizon``,
+    ``leader_max_speed``, ``trajectory``, ...). Their defaults are the table in
+    :mod:`confine_env.scenarios` (and the README).
+
+    ## Version History
+    * v0: initial release.
+
+    ## Example
+    >>> import gymnasium as gym
+    >>> import confine_env
+    >>> env = gym.make("confine_env/Confine-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, info["followers"].shape
+    ((19,), (3, 4))
+    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    >>> float(reward), terminated, truncated, info["confined"]
+    (1.0, False, False, True)
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+
+    def __init__(self, scenario="case1", render_mode: str | None = None,
+                 observation_encoding: str = "plain", **overrides: Any):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.scenario = make_scenario(scenario, **overrides)
+        self.render_mode = render_mode
+        self.engine = BatchEngine(self.scenario, 1, observation_encoding)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self.observation_space = observation_space(self.scenario.n_followers)
+        self._renderer = None
+        self._last_cost = 0.0
+        self._last_reason = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        followers, leader = self.engine.initial_state(self.np_random, options)
+        self.engine.reset_lane(0, followers, leader)
+        self._last_cost, self._last_reason = 0.0, 0
+        if self._renderer is not None:
+            self._renderer.clear()
+        if self.render_mode == "human":
+            self.render()
+        return self.engine.observe()[0], self.engine.lane_info(0)
+
+    def step(self, action):
+        act = check_action(action, (2,))
+        res = self.engine.step(act[None, :])
+        self._last_cost, self._last_reason = float(res.cost[0]), int(res.reason[0])
+        info = self.engine.lane_info(0, self._last_cost, self._last_reason)
+        if self.render_mode == "human":
+            self.render()
+        return res.obs[0], float(res.reward[0]), bool(res.terminated[0]), bool(res.truncated[0]), info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'.")
+            return None
+        if self._renderer is None:
+            from confine_env.rendering import Renderer
+
+            self._renderer = Renderer(self.scenario, self.render_mode, self.metadata["render_fps"])
+        return self._renderer.draw(self.engine, lane=0)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # windows and surfaces do not pickle; they are rebuilt lazily
+        return state

@@ -1,0 +1,274 @@
+"""The physics: follower dynamics of eq:MainSys and its error-controlled integrator (numba).
+
+This is the only implementation of the follower dynamics in the project. Every env, the analysis
+tools and the benchmark call it.
+
+Layout. Follower states are a structure of arrays ``fol[c, i, b]``: component ``c`` in
+``(x, y, v_x, v_y)``, follower ``i < N``, episode (lane) ``b < B``. The lane index is innermost,
+so LLVM vectorises the loops across episodes. A single environment is the case ``B = 1``.
+
+Leader. Over one control interval the leader moves at constant velocity ``u`` (zero-order
+hold), so its path is exactly ``p_l(t0 + s) = p_l(t0) + u s``.
+
+Integrator. Dormand-Prince 5(4) with an embedded error estimate and a step-size controller per
+lane: each lane takes as many substeps as its own error demands (many in close passes, few in
+ordinary motion), while all lanes of a block advance through the same vectorised arithmetic.
+A lane's arithmetic never depends on the other lanes, so lane b of a batch is bit-identical to
+the same episode simulated alone. The suggested substep ``h[b]`` is carried from one interval to
+the next (it is part of the episode state).
+
+Powers. ``|d|^(2 alpha) = (r^2)^alpha`` is computed in :func:`_inv_pow`, the one place that
+decides it: integer alpha by repeated squaring, half-integer alpha by squaring and one sqrt,
+anything else by ``pow`` (correct, about 10x slower).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = [
+    "POW_GENERAL",
+    "POW_INTEGER",
+    "POW_HALF_INTEGER",
+    "STATUS_OK",
+    "STATUS_FAILED",
+    "power_mode",
+    "integrate_interval",
+    "follower_derivative",
+]
+
+POW_GENERAL, POW_INTEGER, POW_HALF_INTEGER = 0, 1, 2
+STATUS_OK, STATUS_FAILED = 0, 1
+_MAX_POW_BITS = 6  # repeated squaring covers integer parts of alpha below 2**6
+_R2_FLOOR = 1e-300  # keeps the divisor provably positive (and the loop vectorisable)
+
+_jit = numba.njit(cache=True, error_model="numpy", nogil=True)
+
+# Dormand-Prince 5(4) tableau (Hairer, Norsett & Wanner, Table II.5.2).
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+_A = np.zeros((7, 7))
+_A[1, :1] = [1 / 5]
+_A[2, :2] = [3 / 40, 9 / 40]
+_A[3, :3] = [44 / 45, -56 / 15, 32 / 9]
+_A[4, :4] = [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]
+_A[5, :5] = [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]
+_A[6, :6] = [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]
+# 5th-order solution minus 4th-order solution: the local error estimate.
+_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+
+
+def power_mode(alpha: float) -> tuple[int, int]:
+    """How ``(r^2)^alpha`` is computed: ``(POW_INTEGER | POW_HALF_INTEGER | POW_GENERAL, n)``."""
+    two_alpha = 2.0 * float(alpha)
+    n = int(math.floor(alpha))
+    if two_alpha == round(two_alpha) and n < 2**_MAX_POW_BITS:
+        return (POW_INTEGER if float(alpha) == n else POW_HALF_INTEGER), n
+    return POW_GENERAL, 0
+
+
+@numba.njit(inline="always", error_model="numpy")
+def _inv_pow(r2, mode, n, alpha):
+    """``r2^(-alpha)`` for ``r2 > 0``."""
+    if mode == POW_GENERAL:
+        return r2 ** (-alpha)
+    p = 1.0
+    base = r2
+    m = n
+    for _ in range(_MAX_POW_BITS):
+        p *= base if (m & 1) else 1.0
+        base *= base
+        m >>= 1
+    if mode == POW_HALF_INTEGER:
+        p *= math.sqrt(r2)
+    return 1.0 / p
+
+
+@_jit
+def _rhs(y, lx, ly, out, nb, A, k, mode, n, alpha, lap, cp, cv, coupled):
+    """``out = f(y)`` for lanes ``< nb``: eq:MainSys, plus the Remark's consensus term."""
+    N = y.shape[1]
+    for i in range(N):
+        for b in range(nb):
+            dx = y[0, i, b] - lx[b]
+            dy = y[1, i, b] - ly[b]
+            r2 = max(dx * dx + dy * dy, _R2_FLOOR)
+            g = A * _inv_pow(r2, mode, n, alpha)
+            out[0, i, b] = y[2, i, b]
+            out[1, i, b] = y[3, i, b]
+            out[2, i, b] = g * dx - k * y[2, i, b]
+            out[3, i, b] = g * dy - k * y[3, i, b]
+    if coupled:
+        for i in range(N):
+            for j in range(N):
+                w = lap[i, j]
+                if w != 0.0:
+                    for b in range(nb):
+                        out[2, i, b] -= w * (cp * y[0, j, b] + cv * y[2, j, b])
+                        out[3, i, b] -= w * (cp * y[1, j, b] + cv * y[3, j, b])
+
+
+@_jit
+def _integrate(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
+               rtol, atol, max_substeps, status, substeps, C, Acoef, E):
+    N = fol.shape[1]
+    B = fol.shape[2]
+    block = max(8, min(256, 4096 // N))
+    K = np.empty((7, 4, N, block))
+    y = np.empty((4, N, block))
+    ys = np.empty((4, N, block))
+    lx = np.empty(block)
+    ly = np.empty(block)
+    tau = np.empty(block)
+    hs = np.empty(block)
+    hl = np.empty(block)
+    err = np.empty(block)
+    active = np.empty(block, dtype=np.bool_)
+    count = np.empty(block, dtype=np.int64)
+    for start in range(0, B, block):
+        nb = min(block, B - start)
+        for c in range(4):
+            for i in range(N):
+                for b in range(nb):
+                    y[c, i, b] = fol[c, i, start + b]
+        for b in range(nb):
+            tau[b] = 0.0
+            hl[b] = min(h[start + b], dt)
+            active[b] = True
+            count[b] = 0
+            lx[b] = lpos[0, start + b]
+            ly[b] = lpos[1, start + b]
+        _rhs(y, lx, ly, K[0], nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
+        n_active = nb
+        while n_active > 0:
+            for b in range(nb):
+                hs[b] = min(hl[b], dt - tau[b]) if active[b] else 0.0
+            for s in range(1, 7):
+                for c in range(4):
+                    for i in range(N):
+                        for b in range(nb):
+                            ys[c, i, b] = y[c, i, b]
+                for j in range(s):
+                    a = Acoef[s, j]
+                    if a != 0.0:
+                        for c in range(4):
+                            for i in range(N):
+                                for b in range(nb):
+                                    ys[c, i, b] += hs[b] * a * K[j, c, i, b]
+                for b in range(nb):
+                    ts = tau[b] + C[s] * hs[b]
+                    lx[b] = lpos[0, start + b] + lvel[0, start + b] * ts
+                    ly[b] = lpos[1, start + b] + lvel[1, start + b] * ts
+                _rhs(ys, lx, ly, K[s], nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
+            # ys now holds the 5th-order solution (the last stage is evaluated at it: FSAL).
+            for b in range(nb):
+                err[b] = 0.0
+            for c in range(4):
+                for i in range(N):
+                    for b in range(nb):
+                        e = 0.0
+                        for j in range(7):
+                            e += E[j] * K[j, c, i, b]
+                        e = abs(hs[b] * e)
+                        yn = ys[c, i, b]
+                        sc = atol + rtol * max(abs(y[c, i, b]), abs(yn))
+                        q = e / sc
+                        if not (q < np.inf) or not (abs(yn) < np.inf):
+                            q = np.inf
+                        err[b] = max(err[b], q)
+            for b in range(nb):
+                if not active[b]:
+                    continue
+                q = err[b]
+                if q <= 1.0:
+                    for c in range(4):
+                        for i in range(N):
+                            y[c, i, b] = ys[c, i, b]
+                            K[0, c, i, b] = K[6, c, i, b]
+                    finished = hs[b] >= dt - tau[b]
+                    tau[b] = dt if finished else tau[b] + hs[b]
+                    count[b] += 1
+                    fac = 5.0 if q == 0.0 else min(5.0, max(0.2, 0.9 * q ** -0.2))
+                    # A last step shortened to hit the interval end says nothing against hl.
+                    hl[b] = max(hl[b], hs[b] * fac) if finished else hs[b] * fac
+                    if finished:
+                        active[b] = False
+                        n_active -= 1
+                        continue
+                else:
+                    fac = 0.25 if q == np.inf else max(0.2, 0.9 * q ** -0.2)
+                    hl[b] = hs[b] * fac
+                    count[b] += 1
+                if hl[b] < 1e-13 * dt or count[b] >= max_substeps:
+                    status[start + b] = STATUS_FAILED
+                    active[b] = False
+                    n_active -= 1
+                    for c in range(4):
+                        for i in range(N):
+                            y[c, i, b] = fol[c, i, start + b]
+        for c in range(4):
+            for i in range(N):
+                for b in range(nb):
+                    fol[c, i, start + b] = y[c, i, b]
+        for b in range(nb):
+            if status[start + b] == STATUS_OK:
+                h[start + b] = min(hl[b], dt)
+            substeps[start + b] = count[b]
+
+
+@_jit
+def integrate_into(fol, leader_pos, leader_vel, dt, h, kargs, status, substeps, max_substeps=200_000):
+    """Compiled entry for callers inside numba: ``kargs`` from :func:`kernel_args`."""
+    _integrate(fol, leader_pos, leader_vel, dt, h, kargs[0], kargs[1], kargs[2], kargs[3], kargs[4],
+               kargs[5], kargs[6], kargs[7], kargs[8], kargs[9], kargs[10], max_substeps, status,
+               substeps, _C, _A, _E)
+
+
+def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.ndarray, dt: float,
+                       h: np.ndarray, args: tuple, max_substeps: int = 200_000) -> tuple[np.ndarray, np.ndarray]:
+    """Advance every lane by one control interval, in place.
+
+    Args:
+        fol: ``(4, N, B)`` follower states ``(x, y, v_x, v_y)``, C-contiguous float64; updated.
+        leader_pos: ``(2, B)`` leader positions at the interval's start.
+        leader_vel: ``(2, B)`` leader velocities held over the interval.
+        dt: interval length.
+        h: ``(B,)`` suggested substep per lane; updated.
+        args: from :func:`kernel_args`.
+        max_substeps: substeps (accepted plus rejected) after which a lane fails.
+
+    Returns:
+        ``(status, substeps)``: per lane, ``STATUS_OK`` or ``STATUS_FAILED`` (a failed lane is left
+        at its start-of-interval state), and the number of substeps taken.
+    """
+    B = fol.shape[2]
+    status = np.zeros(B, dtype=np.int8)
+    substeps = np.zeros(B, dtype=np.int64)
+    _integrate(fol, leader_pos, leader_vel, float(dt), h, *args, max_substeps, status, substeps,
+               _C, _A, _E)
+    return status, substeps
+
+
+def kernel_args(physics, n_followers: int, rtol: float, atol: float) -> tuple:
+    """The kernel's parameter tuple for a :class:`~confine_env.params.Physics`."""
+    mode, n = power_mode(physics.alpha)
+    lap = physics.laplacian(n_followers)
+    return (float(physics.A), float(physics.k), mode, n, float(physics.alpha), lap,
+            float(physics.consensus_position_gain), float(physics.consensus_velocity_gain),
+            bool(physics.coupled), float(rtol), float(atol))
+
+
+@_jit
+def _derivative(y, lpos, out, A, k, mode, n, alpha, lap, cp, cv, coupled):
+    B = y.shape[2]
+    _rhs(y, lpos[0], lpos[1], out, B, A, k, mode, n, alpha, lap, cp, cv, coupled)
+
+
+def follower_derivative(fol: np.ndarray, leader_pos: np.ndarray, args: tuple) -> np.ndarray:
+    """``d fol / dt`` of eq:MainSys for ``fol`` ``(4, N, B)`` and leader positions ``(2, B)``."""
+    fol = np.ascontiguousarray(fol, dtype=float)
+    out = np.empty_like(fol)
+    _derivative(fol, np.ascontiguousarray(leader_pos, dtype=float), out, *args[:9])
+    return out

@@ -1,0 +1,87 @@
+"""Drawing for ``render_mode`` ``"rgb_array"`` (headless) and ``"human"`` (a pygame window).
+
+Loaded lazily: pygame is only needed when rendering (``pip install "confine-env[plot]"``).
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+
+import numpy as np
+from gymnasium.error import DependencyNotInstalled
+
+__all__ = ["Renderer"]
+
+_BG, _PATH, _DISC, _TARGET = (250, 250, 250), (170, 170, 170), (200, 235, 200), (230, 80, 160)
+_LEADER, _FOLLOWER = (40, 90, 220), (200, 40, 40)
+
+
+class Renderer:
+    """Draws the target path, the R disc about the target, the leader, the followers and trails."""
+
+    def __init__(self, scenario, mode: str, fps: int, size: int = 500, trail: int = 60):
+        if mode == "rgb_array":
+            os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+        try:
+            import pygame
+        except ImportError as exc:
+            raise DependencyNotInstalled('pygame is needed to render: pip install "confine-env[plot]"') from exc
+        self.pg = pygame
+        self.mode, self.fps, self.size = mode, fps, size
+        theta = np.linspace(0.0, scenario.horizon_time / scenario.T, 400)
+        self.path = scenario.trajectory.position(theta)
+        margin = scenario.escape_radius
+        lo = self.path.min(axis=1) - margin
+        hi = self.path.max(axis=1) + margin
+        self.scale = size / float(np.max(hi - lo))
+        self.origin = 0.5 * (lo + hi)
+        self.R = scenario.physics.R
+        self.trails: list[deque] = []
+        self.trail_len = trail
+        self.window = None
+        self.clock = None
+        self.surface = pygame.Surface((size, size))
+
+    def clear(self) -> None:
+        self.trails = []
+
+    def _px(self, p: np.ndarray) -> tuple[int, int]:
+        q = (np.asarray(p) - self.origin) * self.scale + self.size / 2
+        return int(q[0]), int(self.size - q[1])
+
+    def draw(self, engine, lane: int = 0):
+        pg = self.pg
+        s = self.surface
+        s.fill(_BG)
+        target, _ = engine.target(engine.t[lane : lane + 1])
+        target = target[:, 0]
+        pg.draw.circle(s, _DISC, self._px(target), max(1, int(self.R * self.scale)))
+        pg.draw.lines(s, _PATH, False, [self._px(p) for p in self.path.T], 1)
+        points = [engine.leader[:, lane]] + [engine.fol[0:2, i, lane] for i in range(engine.n_followers)]
+        if len(self.trails) != len(points):
+            self.trails = [deque(maxlen=self.trail_len) for _ in points]
+        for trail, p, color in zip(self.trails, points, [_LEADER] + [_FOLLOWER] * (len(points) - 1)):
+            trail.append(self._px(p))
+            if len(trail) > 1:
+                pg.draw.lines(s, tuple(int(0.5 * c + 127) for c in color), False, list(trail), 1)
+        pg.draw.circle(s, _TARGET, self._px(target), 4)
+        for p, color, r in zip(points, [_LEADER] + [_FOLLOWER] * (len(points) - 1), [6] + [4] * (len(points) - 1)):
+            pg.draw.circle(s, color, self._px(p), r)
+        if self.mode == "human":
+            if self.window is None:
+                pg.init()
+                pg.display.init()
+                self.window = pg.display.set_mode((self.size, self.size))
+                self.clock = pg.time.Clock()
+            self.window.blit(s, (0, 0))
+            pg.event.pump()
+            pg.display.flip()
+            self.clock.tick(self.fps)
+            return None
+        return np.transpose(np.array(pg.surfarray.pixels3d(s)), (1, 0, 2)).copy()
+
+    def close(self) -> None:
+        if self.window is not None:
+            self.pg.display.quit()
+            self.window = None

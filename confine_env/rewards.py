@@ -1,0 +1,91 @@
+"""Confinement reward, keep-out cost and termination: pure functions of the batched state.
+
+Definition (R-confinement): every follower strictly within R of ``gamma(t/T)`` and the leader at
+least R from it, for all t. The reward per step is
+
+``r = (1/N) sum_i 1[d_i < R] - outside_penalty (1/N) sum_i min(max(0, d_i/R - 1), escape_factor - 1)
+- keepout_penalty c``
+
+with ``d_i`` the follower-target distances at the end of the step. The cap on the outside term
+is its value at the escape radius, so the reward stays bounded even in the step where a follower
+escapes. The keep-out cost ``c`` is 1 when the leader came closer than R to the target at any
+time during the step, else 0. During a step the leader moves on a straight chord; the target is
+taken to move on the chord between its two end positions too (it deviates from that by
+``|gamma''| dt^2 / (8 T^2)``), and the closest approach of the two chords is computed exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["closest_approach", "step_outcome", "outcome"]
+
+_jit = numba.njit(cache=True, error_model="numpy", nogil=True)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def closest_approach(ax, ay, bx, by):
+    """Minimum of ``|a + s (b - a)|`` over ``s in [0, 1]``."""
+    dx = bx - ax
+    dy = by - ay
+    dd = dx * dx + dy * dy
+    s = 0.0
+    if dd > 0.0:
+        s = min(1.0, max(0.0, -(ax * dx + ay * dy) / dd))
+    px = ax + s * dx
+    py = ay + s * dy
+    return math.sqrt(px * px + py * py)
+
+
+@_jit
+def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty, escape_factor,
+                 reward, cost, confined, escaped):
+    """Per lane: reward, cost, running ``confined`` flag (updated in place) and escape.
+
+    ``fol (4, N, B)``, ``rel0 (2, B)`` leader-minus-target at the step's start, ``leader`` and
+    ``target (2, B)`` at its end.
+    """
+    N = fol.shape[1]
+    cap = escape_factor - 1.0
+    r_escape = escape_factor * R
+    for b in range(fol.shape[2]):
+        inside = 0.0
+        outside = 0.0
+        far = False
+        for i in range(N):
+            dx = fol[0, i, b] - target[0, b]
+            dy = fol[1, i, b] - target[1, b]
+            d = math.sqrt(dx * dx + dy * dy)
+            if d < R:
+                inside += 1.0
+            else:
+                outside += min(d / R - 1.0, cap)
+            if not (d <= r_escape):  # also catches a NaN distance
+                far = True
+        lead = closest_approach(rel0[0, b], rel0[1, b], leader[0, b] - target[0, b],
+                                leader[1, b] - target[1, b])
+        c = 1.0 if lead < R else 0.0
+        cost[b] = c
+        reward[b] = inside / N - outside_penalty * outside / N - keepout_penalty * c
+        confined[b] = confined[b] and inside == N and c == 0.0
+        escaped[b] = far
+
+
+def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.ndarray, scenario,
+            confined: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Python entry to :func:`step_outcome`, returning fresh arrays (for tools and tests)."""
+    b = fol.shape[2]
+    out = {
+        "reward": np.empty(b),
+        "cost": np.empty(b),
+        "confined": np.ones(b, dtype=np.bool_) if confined is None else confined.copy(),
+        "escaped": np.empty(b, dtype=np.bool_),
+    }
+    step_outcome(np.ascontiguousarray(fol, float), np.ascontiguousarray(rel0, float),
+                 np.ascontiguousarray(leader, float), np.ascontiguousarray(target, float),
+                 scenario.physics.R, scenario.outside_penalty, scenario.keepout_penalty,
+                 scenario.escape_factor, out["reward"], out["cost"], out["confined"], out["escaped"])
+    return out

@@ -1,0 +1,234 @@
+"""Gymnasium and SB3 conformance, seeding, pickling, input validation, info and rendering."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import confine_env  # noqa: F401
+from confine_env.env import ConfineEnv
+
+ENV_ID = "confine_env/Confine-v0"
+
+
+def _rollout(env, seed, n=200):
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        out.append(np.concatenate([obs, [r], info["followers"].ravel()]))
+        if term or trunc:
+            obs, _ = env.reset()
+            out.append(obs)
+    return out
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"scenario": "case2"}, {"scenario": "pheeno"},
+                                    {"observation_encoding": "sorted"}])
+def test_gymnasium_check_env_has_no_warnings(kwargs):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = gym.make(ENV_ID, **kwargs)
+        check_env(env.unwrapped)
+        env.reset(seed=0)
+        for _ in range(5):  # passive checker runs on the wrapped env
+            env.step(env.action_space.sample())
+        env.close()
+    assert [str(w.message) for w in caught] == []
+
+
+def test_sb3_check_env_has_no_warnings():
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sb3_check_env(gym.make(ENV_ID).unwrapped, warn=True)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_default_is_case1():
+    sc = gym.make(ENV_ID).unwrapped.scenario
+    assert (sc.name, sc.physics.alpha, sc.omega, sc.n_followers) == ("case1", 10.0, 10.0, 3)
+
+
+def test_same_seed_bit_identical_rollouts():
+    a = _rollout(gym.make(ENV_ID), 7, 400)
+    b = _rollout(gym.make(ENV_ID), 7, 400)
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    c = _rollout(gym.make(ENV_ID), 8, 10)
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_pickle_round_trip_preserves_state():
+    env = gym.make(ENV_ID, render_mode="rgb_array")
+    env.reset(seed=3)
+    for _ in range(20):
+        env.step(np.array([0.3, -0.2]))
+    env.render()
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(30):
+        a = np.array([-0.5, 0.7])
+        x, y = env.step(a), clone.step(a)
+        np.testing.assert_array_equal(x[0], y[0])
+        assert x[1:4] == y[1:4]
+    assert clone.render().shape == env.render().shape
+
+
+@pytest.mark.parametrize("action, match", [
+    (np.array([np.nan, 0.0]), "finite"),
+    (np.array([np.inf, 0.0]), "finite"),
+    (np.zeros(3), "shape"),
+    (np.zeros((1, 2)), "shape"),
+    ("left", "action"),
+])
+def test_bad_actions_raise(action, match):
+    env = gym.make(ENV_ID).unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=match):
+        env.step(action)
+
+
+def test_out_of_range_action_acts_as_nearest_admissible():
+    a, b = gym.make(ENV_ID).unwrapped, gym.make(ENV_ID).unwrapped
+    a.reset(seed=1)
+    b.reset(seed=1)
+    for big, clipped in [([5.0, -3.0], [1.0, -1.0]), ([0.5, 1e9], [0.5, 1.0])]:
+        x, y = a.step(np.array(big)), b.step(np.array(clipped))
+        np.testing.assert_array_equal(x[0], y[0])
+        np.testing.assert_array_equal(x[4]["leader_velocity"], np.array(clipped) * a.scenario.leader_max_speed)
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"followers": np.zeros((2, 4))}, "followers"),
+    ({"followers": np.full((3, 4), np.nan)}, "followers"),
+    ({"leader": [1.0]}, "leader"),
+    ({"init_radius": -1.0}, "init_radius"),
+    ({"init_radius": float("nan")}, "init_radius"),
+    ({"speed": 1.0}, "speed"),
+])
+def test_bad_options_raise(options, match):
+    env = gym.make(ENV_ID).unwrapped
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=options)
+
+
+def test_follower_on_the_leader_is_rejected():
+    env = gym.make(ENV_ID, n_followers=1).unwrapped
+    with pytest.raises(ValueError, match="on the leader"):
+        env.reset(options={"followers": [[1.0, 2.0, 0.0, 0.0]], "leader": [1.0, 2.0]})
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"alpha": 1.0}, "alpha"), ({"alpha": -2}, "alpha"), ({"A": 0.0}, "A"), ({"k": -0.1}, "k"),
+    ({"R": 0}, "R"), ({"dt": -0.1}, "dt"), ({"n_followers": 0}, "n_followers"),
+    ({"n_followers": 2.5}, "n_followers"), ({"leader_max_speed": float("inf")}, "leader_max_speed"),
+    ({"init_radius": -1}, "init_radius"), ({"horizon": 0}, "horizon"), ({"escape_factor": 1.0}, "escape_factor"),
+    ({"scenario": "case9"}, "scenario"), ({"bogus": 1}, "bogus"), ({"render_mode": "ascii"}, "render_mode"),
+    ({"observation_encoding": "graph"}, "observation_encoding"), ({"graph": ((0, 0),)}, "graph"),
+    ({"graph": ((0, 5),)}, "graph"), ({"omega": 200.0}, "omega"), ({"rtol": 1.0}, "rtol"),
+])
+def test_bad_parameters_raise_naming_the_culprit(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ConfineEnv(**kwargs)
+
+
+def test_reset_options_set_the_state():
+    env = gym.make(ENV_ID).unwrapped
+    followers = np.array([[2.1, 0.0, 0.0, 0.1], [1.9, 0.1, 0.0, 0.0], [2.0, -0.1, 0.05, 0.0]])
+    _, info = env.reset(seed=0, options={"followers": followers, "leader": [3.2, 0.0]})
+    np.testing.assert_array_equal(info["followers"], followers)
+    np.testing.assert_array_equal(info["leader"], [3.2, 0.0])
+    _, info = env.reset(seed=0, options={"init_radius": 0.0})
+    np.testing.assert_allclose(info["followers"], [[2.0, 0.0, 0.0, 0.0]] * 3)
+
+
+def test_initial_states_fill_the_4_ball():
+    env = gym.make(ENV_ID, n_followers=2000, init_radius=0.5).unwrapped
+    _, info = env.reset(seed=0)
+    e = info["followers"] - np.array([2.0, 0.0, 0.0, 0.0])
+    r = np.linalg.norm(e, axis=1)
+    assert r.max() <= 0.5
+    # uniform in a 4-ball: P(r < s) = (s / r0)^4
+    assert abs(np.mean(r < 0.5 * 0.5 ** 0.25) - 0.5) < 0.05
+    assert abs(e.mean(axis=0)).max() < 0.02
+
+
+def test_info_carries_the_physical_state():
+    env = gym.make(ENV_ID).unwrapped
+    _, info = env.reset(seed=0)
+    sc = env.scenario
+    np.testing.assert_allclose(info["target"], [2.0, 0.0])
+    np.testing.assert_allclose(np.linalg.norm(info["leader"] - info["target"]), sc.orbit_radius)
+    a = np.array([0.2, 0.4])
+    obs, _, _, _, info = env.step(a)
+    for key in ("t", "followers", "leader", "leader_velocity", "target", "confined", "cost"):
+        assert key in info
+    assert info["followers"].shape == (3, 4) and info["leader"].shape == (2,)
+    np.testing.assert_allclose(info["leader_velocity"], a * sc.leader_max_speed)
+    np.testing.assert_allclose(info["t"], sc.dt)
+    theta = 2 * np.pi * sc.dt / sc.T
+    np.testing.assert_allclose(info["target"], [2 * np.cos(theta), 2 * np.sin(theta)])
+    np.testing.assert_allclose(obs[0:2], (info["leader"] - info["target"]) / sc.physics.R, rtol=1e-6)
+    np.testing.assert_allclose(obs[7:9], (info["followers"][0, :2] - info["target"]), rtol=1e-5, atol=1e-7)
+
+
+def test_keepout_cost_and_confined_flag():
+    env = gym.make(ENV_ID, keepout_penalty=2.0).unwrapped
+    env.reset(seed=0)
+    # straight through the target: the chord passes within R although both ends may not
+    _, r, _, _, info = env.step(np.array([-1.0, 0.0]))
+    assert info["cost"] == 1.0 and not info["confined"]
+    assert r <= 1.0 - 2.0 + 1e-12
+
+
+def test_escape_terminates_with_reason():
+    env = gym.make(ENV_ID, n_followers=1).unwrapped
+    env.reset(seed=0, options={"followers": [[2.0, 0.0, 3.0, 0.0]]})
+    for _ in range(500):
+        obs, r, term, trunc, info = env.step(np.zeros(2))
+        assert np.all(np.isfinite(obs)) and np.isfinite(r)
+        if term:
+            break
+    assert term and info["termination_reason"] == "follower_escaped"
+    assert np.linalg.norm(info["followers"][0, :2] - info["target"]) > 3.0
+
+
+def test_truncates_at_the_horizon():
+    env = gym.make(ENV_ID, horizon=1.0).unwrapped
+    env.reset(seed=0)
+    n = 0
+    while True:
+        *_, trunc, info = env.step(np.zeros(2))
+        n += 1
+        if trunc:
+            break
+    assert n == 50 and abs(info["t"] - 1.0) < 1e-9
+
+
+def test_sorted_encoding_is_permutation_invariant():
+    env = gym.make(ENV_ID, observation_encoding="sorted").unwrapped
+    f = np.array([[2.1, 0.0, 0.0, 0.1], [1.9, 0.3, 0.0, 0.0], [2.0, -0.05, 0.05, 0.0]])
+    o1, _ = env.reset(options={"followers": f})
+    o2, _ = env.reset(options={"followers": f[[2, 0, 1]]})
+    np.testing.assert_array_equal(o1, o2)
+    d = np.linalg.norm(o1[7:].reshape(3, 4)[:, :2], axis=1)
+    assert np.all(np.diff(d) <= 0)
+
+
+def test_rgb_array_render_is_headless():
+    env = gym.make(ENV_ID, render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.shape == (500, 500, 3)
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 3  # something was drawn
+    env.close()

@@ -1,0 +1,79 @@
+"""The documented parameter tables equal the dataclass defaults; derived values are right."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+import confine_env.scenarios as scenarios_module
+from confine_env import make_scenario, scenario_names
+from confine_env.params import Physics, Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _table(text: str) -> dict[str, dict[str, str]]:
+    block = text.split("<!-- parameter-table:begin -->")[1].split("<!-- parameter-table:end -->")[0]
+    rows = [r.strip().strip("|").split("|") for r in block.strip().splitlines()]
+    header = [h.strip() for h in rows[0]]
+    return {r[0].strip(): dict(zip(header, (c.strip() for c in r))) for r in rows[2:]}
+
+
+def _value(cell: str) -> float:
+    return float(cell.split()[0])
+
+
+@pytest.mark.parametrize("source", ["module", "readme"])
+def test_documented_defaults_equal_code(source):
+    text = scenarios_module.__doc__ if source == "module" else (ROOT / "README.md").read_text()
+    table = _table(text)
+    documented_fields = set(table)
+    for name in scenario_names():
+        sc = make_scenario(name)
+        for field, row in table.items():
+            code = getattr(sc.physics, field) if hasattr(sc.physics, field) else getattr(sc, field)
+            assert math.isclose(_value(row[name]), float(code), rel_tol=1e-5), (name, field, row[name], code)
+    numeric = {f for f in Scenario.__dataclass_fields__ if f not in {"name", "physics", "trajectory", "horizon"}}
+    numeric |= {f for f in Physics.__dataclass_fields__ if f != "graph"}
+    assert numeric == documented_fields  # every numeric parameter is documented
+
+
+def test_dataclass_docstrings_name_every_field():
+    for cls in (Physics, Scenario):
+        for field in cls.__dataclass_fields__:
+            assert re.search(rf"^\s+{field}:", cls.__doc__, re.M), (cls.__name__, field)
+
+
+def test_overrides_reach_the_dataclass():
+    sc = make_scenario("case2", alpha=8, dt=0.005, n_followers=7)
+    assert (sc.physics.alpha, sc.dt, sc.n_followers, sc.physics.k) == (8, 0.005, 7, 0.03)
+
+
+def test_derived_values():
+    sc = make_scenario("case1")
+    assert sc.horizon_time == sc.T == 40 * math.pi
+    assert sc.max_steps == math.ceil(40 * math.pi / 0.02)
+    assert math.isclose(sc.physics.natural_frequency, 3.0)
+    assert math.isclose(sc.velocity_scale, 3.0)
+    assert sc.escape_radius == 3.0
+    ph = make_scenario("pheeno").physics
+    assert math.isclose(ph.A * ph.R ** (1 - 2 * ph.alpha), 1.0)  # 1 cm/s^2 at the orbit radius
+
+
+def test_paper_leader_fits_default_speed_bounds_with_margin():
+    for name in scenario_names():
+        sc = make_scenario(name)
+        import numpy as np
+
+        th = np.linspace(0, 1, 2001)
+        target_speed = np.max(np.linalg.norm(sc.trajectory.derivative(th), axis=0)) / sc.T
+        need = sc.omega * sc.orbit_radius + target_speed
+        assert 1.3 * need < sc.leader_max_speed < 2.0 * need, name
+
+
+def test_laplacian():
+    lap = Physics(graph=((0, 1), (1, 2))).laplacian(3)
+    assert lap.tolist() == [[1, -1, 0], [-1, 2, -1], [0, -1, 1]]
