@@ -36,6 +36,7 @@ class StepResult:
     truncated: np.ndarray
     cost: np.ndarray
     reason: np.ndarray
+    leader_distance: np.ndarray
 
 
 def sample_followers(rng: np.random.Generator, n: int, radius: float, center: np.ndarray) -> np.ndarray:
@@ -79,6 +80,16 @@ class BatchEngine:
         self._reward_args = (float(scenario.physics.R), float(scenario.outside_penalty),
                              float(scenario.keepout_penalty), float(scenario.escape_factor))
         self._obs_args = (*encoding_constants(scenario), encoding == "sorted")
+
+    def take(self, lanes: np.ndarray) -> BatchEngine:
+        """A new engine holding only ``lanes`` (same scenario), their states copied."""
+        lanes = np.asarray(lanes, dtype=np.int64)
+        new = BatchEngine(self.scenario, max(1, len(lanes)), self.encoding)
+        for name in ("fol", "leader", "leader_vel", "target_pos", "target_vel"):
+            setattr(new, name, np.ascontiguousarray(getattr(self, name)[..., lanes]))
+        for name in ("t", "steps", "h", "confined", "substeps"):
+            setattr(new, name, getattr(self, name)[lanes].copy())
+        return new
 
     # ----------------------------------------------------------------- target
     def target(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -134,7 +145,7 @@ class BatchEngine:
         b = self.num_envs
         vel = np.clip(action, -1.0, 1.0).T * sc.leader_max_speed
         res = StepResult(np.empty((b, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
-                         np.empty(b, dtype=bool), np.empty(b), np.empty(b, dtype=np.int8))
+                         np.empty(b, dtype=bool), np.empty(b), np.empty(b, dtype=np.int8), np.empty(b))
         if self._series is None:  # a Python trajectory: evaluate it at the step's end first
             theta = (self.t + sc.dt) / sc.T
             pre_pos, pre_vel = sc.trajectory.position(theta), sc.trajectory.derivative(theta)
@@ -145,7 +156,7 @@ class BatchEngine:
                  self.h, self.confined, self.target_pos, self.target_vel, self.substeps,
                  sc.dt, sc.max_steps, self.kernel_args, self._series is not None, series, sc.T,
                  pre_pos, pre_vel, self._reward_args, self._obs_args,
-                 res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason)
+                 res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason, res.leader_distance)
         return res
 
     def observe(self) -> np.ndarray:
@@ -154,8 +165,11 @@ class BatchEngine:
                     *self._obs_args, out)
         return out
 
-    def lane_info(self, lane: int, cost: float = 0.0, reason: int = REASON_NONE) -> dict:
+    def lane_info(self, lane: int, cost: float = 0.0, reason: int = REASON_NONE,
+                  leader_distance: float | None = None) -> dict:
         """The ``info`` dict of one lane: raw physical state and the Definition's status."""
+        if leader_distance is None:
+            leader_distance = float(np.hypot(*(self.leader[:, lane] - self.target_pos[:, lane])))
         return {
             "t": float(self.t[lane]),
             "followers": self.fol[:, :, lane].T.copy(),
@@ -164,6 +178,7 @@ class BatchEngine:
             "target": self.target_pos[:, lane].copy(),
             "confined": bool(self.confined[lane]),
             "cost": float(cost),
+            "leader_distance": float(leader_distance),
             "termination_reason": REASONS[int(reason)],
             "substeps": int(self.substeps[lane]),
         }
@@ -172,7 +187,7 @@ class BatchEngine:
 @numba.njit(cache=True, nogil=True)
 def _advance(fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, target_vel, substeps,
              dt, max_steps, kargs, use_series, series, T, pre_pos, pre_vel, reward_args, obs_args,
-             obs, reward, cost, terminated, truncated, reason):
+             obs, reward, cost, terminated, truncated, reason, leader_distance):
     """One control step for every lane: physics, then target, outcome and observation, fused."""
     B = fol.shape[2]
     rel0 = np.empty((2, B))
@@ -206,7 +221,7 @@ def _advance(fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, ta
                 target_vel[c, b] = tv[c, b] / T
     escaped = np.empty(B, dtype=np.bool_)
     rewards.step_outcome(fol, rel0, leader, target_pos, reward_args[0], reward_args[1], reward_args[2],
-                         reward_args[3], reward, cost, confined, escaped)
+                         reward_args[3], reward, cost, confined, escaped, leader_distance)
     for b in range(B):
         if status[b] != kernels.STATUS_OK:
             reason[b] = REASON_INTEGRATION

@@ -74,7 +74,8 @@ class ConfineEnv(gym.Env):
     ``info`` always carries ``"t"``, ``"followers"`` ((N, 4) absolute ``[x, y, vx, vy]``),
     ``"leader"`` (2,), ``"leader_velocity"`` (2,, physical units), ``"target"`` (2,),
     ``"confined"`` (whether the Definition has held at every control instant and on every
-    leader chord so far), ``"cost"``, ``"termination_reason"`` and ``"substeps"``.
+    leader chord so far), ``"cost"``, ``"leader_distance"`` (the leader's closest approach to the
+    target during the step), ``"termination_reason"`` and ``"substeps"``.
 
     ## Arguments
     ``gym.make("confine_env/Confine-v0", scenario="case1", render_mode=None,
@@ -90,14 +91,17 @@ class ConfineEnv(gym.Env):
 
     ## Example
     >>> import gymnasium as gym
+    >>> import numpy as np
     >>> import confine_env
     >>> env = gym.make("confine_env/Confine-v0")
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape, info["followers"].shape
     ((19,), (3, 4))
-    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-    >>> float(reward), terminated, truncated, info["confined"]
-    (1.0, False, False, True)
+    >>> obs, reward, terminated, truncated, info = env.step(np.array([0.0, 0.5]))
+    >>> float(reward), terminated, truncated, info["confined"], info["cost"]
+    (1.0, False, False, True, 0.0)
+    >>> info["leader_velocity"]
+    array([0. , 7.5])
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
@@ -130,7 +134,7 @@ class ConfineEnv(gym.Env):
         act = check_action(action, (2,))
         res = self.engine.step(act[None, :])
         self._last_cost, self._last_reason = float(res.cost[0]), int(res.reason[0])
-        info = self.engine.lane_info(0, self._last_cost, self._last_reason)
+        info = self.engine.lane_info(0, self._last_cost, self._last_reason, float(res.leader_distance[0]))
         if self.render_mode == "human":
             self.render()
         return res.obs[0], float(res.reward[0]), bool(res.terminated[0]), bool(res.truncated[0]), info

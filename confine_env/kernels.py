@@ -11,8 +11,10 @@ Leader. Over one control interval the leader moves at constant velocity ``u`` (z
 hold), so its path is exactly ``p_l(t0 + s) = p_l(t0) + u s``.
 
 Integrator. Dormand-Prince 5(4) with an embedded error estimate and a step-size controller per
-lane: each lane takes as many substeps as its own error demands (many in close passes, few in
-ordinary motion), while all lanes of a block advance through the same vectorised arithmetic.
+lane (``h <- h * clip(0.9 q^(-1/4), 0.2, 5)`` for error ratio q: the exponent 1/4 instead of the
+textbook 1/5 is slightly more cautious and costs two square roots instead of a ``pow``). Each
+lane takes as many substeps as its own error demands (many in close passes, few in ordinary
+motion), while all lanes of a block advance through the same vectorised arithmetic.
 A lane's arithmetic never depends on the other lanes, so lane b of a batch is bit-identical to
 the same episode simulated alone. The suggested substep ``h[b]`` is carried from one interval to
 the next (it is part of the episode state).
@@ -47,17 +49,17 @@ _R2_FLOOR = 1e-300  # keeps the divisor provably positive (and the loop vectoris
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
-# Dormand-Prince 5(4) tableau (Hairer, Norsett & Wanner, Table II.5.2).
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
-_A = np.zeros((7, 7))
-_A[1, :1] = [1 / 5]
-_A[2, :2] = [3 / 40, 9 / 40]
-_A[3, :3] = [44 / 45, -56 / 15, 32 / 9]
-_A[4, :4] = [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]
-_A[5, :5] = [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]
-_A[6, :6] = [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]
-# 5th-order solution minus 4th-order solution: the local error estimate.
-_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+# Dormand-Prince 5(4) tableau (Hairer, Norsett & Wanner, Solving ODEs I, Table II.5.2).
+_C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
+_A21 = 1 / 5
+_A31, _A32 = 3 / 40, 9 / 40
+_A41, _A42, _A43 = 44 / 45, -56 / 15, 32 / 9
+_A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+_A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+_B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+# 5th-order minus embedded 4th-order weights: the local error estimate.
+_E1, _E3, _E4, _E5, _E6, _E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40
+_BLOCK = 64  # lanes integrated together: the stage arrays of a block stay in L1/L2 cache
 
 
 def power_mode(alpha: float) -> tuple[int, int]:
@@ -110,13 +112,66 @@ def _rhs(y, lx, ly, out, nb, A, k, mode, n, alpha, lap, cp, cv, coupled):
                         out[3, i, b] -= w * (cp * y[1, j, b] + cv * y[3, j, b])
 
 
+# The Dormand-Prince stage combinations, written out term by term so that each one is a single
+# loop over lanes that LLVM vectorises (a loop over j inside it would not be).
+@numba.njit(inline="always")
+def _comb1(o, y, h, nb, a0, k0):
+    for c in range(4):
+        for i in range(y.shape[1]):
+            for b in range(nb):
+                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b])
+
+
+@numba.njit(inline="always")
+def _comb2(o, y, h, nb, a0, k0, a1, k1):
+    for c in range(4):
+        for i in range(y.shape[1]):
+            for b in range(nb):
+                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b] + a1 * k1[c, i, b])
+
+
+@numba.njit(inline="always")
+def _comb3(o, y, h, nb, a0, k0, a1, k1, a2, k2):
+    for c in range(4):
+        for i in range(y.shape[1]):
+            for b in range(nb):
+                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b] + a1 * k1[c, i, b] + a2 * k2[c, i, b])
+
+
+@numba.njit(inline="always")
+def _comb4(o, y, h, nb, a0, k0, a1, k1, a2, k2, a3, k3):
+    for c in range(4):
+        for i in range(y.shape[1]):
+            for b in range(nb):
+                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b] + a1 * k1[c, i, b] + a2 * k2[c, i, b]
+                                                  + a3 * k3[c, i, b])
+
+
+@numba.njit(inline="always")
+def _comb5(o, y, h, nb, a0, k0, a1, k1, a2, k2, a3, k3, a4, k4):
+    for c in range(4):
+        for i in range(y.shape[1]):
+            for b in range(nb):
+                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b] + a1 * k1[c, i, b] + a2 * k2[c, i, b]
+                                                  + a3 * k3[c, i, b] + a4 * k4[c, i, b])
+
+
+@numba.njit(inline="always")
+def _stage_leader(lx, ly, lpos, lvel, start, tau, hs, c, nb):
+    for b in range(nb):
+        ts = tau[b] + c * hs[b]
+        lx[b] = lpos[0, start + b] + lvel[0, start + b] * ts
+        ly[b] = lpos[1, start + b] + lvel[1, start + b] * ts
+
+
 @_jit
 def _integrate(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
-               rtol, atol, max_substeps, status, substeps, C, Acoef, E):
+               rtol, atol, max_substeps, status, substeps):
     N = fol.shape[1]
     B = fol.shape[2]
-    block = max(8, min(256, 4096 // N))
+    block = max(8, min(_BLOCK, B))
     K = np.empty((7, 4, N, block))
+    k0, k1, k2, k3, k4, k5, k6 = K[0], K[1], K[2], K[3], K[4], K[5], K[6]
     y = np.empty((4, N, block))
     ys = np.empty((4, N, block))
     lx = np.empty(block)
@@ -125,6 +180,7 @@ def _integrate(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, couple
     hs = np.empty(block)
     hl = np.empty(block)
     err = np.empty(block)
+    accept = np.empty(block, dtype=np.bool_)
     active = np.empty(block, dtype=np.bool_)
     count = np.empty(block, dtype=np.int64)
     for start in range(0, B, block):
@@ -135,62 +191,62 @@ def _integrate(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, couple
                     y[c, i, b] = fol[c, i, start + b]
         for b in range(nb):
             tau[b] = 0.0
+            hs[b] = 0.0  # read (times 0) by the first leader position below: never leave it unset
             hl[b] = min(h[start + b], dt)
             active[b] = True
             count[b] = 0
-            lx[b] = lpos[0, start + b]
-            ly[b] = lpos[1, start + b]
-        _rhs(y, lx, ly, K[0], nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
+        _stage_leader(lx, ly, lpos, lvel, start, tau, hs, 0.0, nb)
+        _rhs(y, lx, ly, k0, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
         n_active = nb
         while n_active > 0:
             for b in range(nb):
                 hs[b] = min(hl[b], dt - tau[b]) if active[b] else 0.0
-            for s in range(1, 7):
-                for c in range(4):
-                    for i in range(N):
-                        for b in range(nb):
-                            ys[c, i, b] = y[c, i, b]
-                for j in range(s):
-                    a = Acoef[s, j]
-                    if a != 0.0:
-                        for c in range(4):
-                            for i in range(N):
-                                for b in range(nb):
-                                    ys[c, i, b] += hs[b] * a * K[j, c, i, b]
-                for b in range(nb):
-                    ts = tau[b] + C[s] * hs[b]
-                    lx[b] = lpos[0, start + b] + lvel[0, start + b] * ts
-                    ly[b] = lpos[1, start + b] + lvel[1, start + b] * ts
-                _rhs(ys, lx, ly, K[s], nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
-            # ys now holds the 5th-order solution (the last stage is evaluated at it: FSAL).
+            _comb1(ys, y, hs, nb, _A21, k0)
+            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, _C2, nb)
+            _rhs(ys, lx, ly, k1, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
+            _comb2(ys, y, hs, nb, _A31, k0, _A32, k1)
+            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, _C3, nb)
+            _rhs(ys, lx, ly, k2, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
+            _comb3(ys, y, hs, nb, _A41, k0, _A42, k1, _A43, k2)
+            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, _C4, nb)
+            _rhs(ys, lx, ly, k3, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
+            _comb4(ys, y, hs, nb, _A51, k0, _A52, k1, _A53, k2, _A54, k3)
+            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, _C5, nb)
+            _rhs(ys, lx, ly, k4, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
+            _comb5(ys, y, hs, nb, _A61, k0, _A62, k1, _A63, k2, _A64, k3, _A65, k4)
+            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, 1.0, nb)
+            _rhs(ys, lx, ly, k5, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
+            # 5th-order solution (b_2 = 0); the 7th stage is evaluated at it (FSAL).
+            _comb5(ys, y, hs, nb, _B1, k0, _B3, k2, _B4, k3, _B5, k4, _B6, k5)
+            _rhs(ys, lx, ly, k6, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
             for b in range(nb):
                 err[b] = 0.0
             for c in range(4):
                 for i in range(N):
                     for b in range(nb):
-                        e = 0.0
-                        for j in range(7):
-                            e += E[j] * K[j, c, i, b]
-                        e = abs(hs[b] * e)
+                        e = abs(hs[b] * (_E1 * k0[c, i, b] + _E3 * k2[c, i, b] + _E4 * k3[c, i, b]
+                                         + _E5 * k4[c, i, b] + _E6 * k5[c, i, b] + _E7 * k6[c, i, b]))
                         yn = ys[c, i, b]
-                        sc = atol + rtol * max(abs(y[c, i, b]), abs(yn))
-                        q = e / sc
-                        if not (q < np.inf) or not (abs(yn) < np.inf):
-                            q = np.inf
-                        err[b] = max(err[b], q)
+                        q = e / (atol + rtol * max(abs(y[c, i, b]), abs(yn)))
+                        bad = not (q < np.inf) or not (abs(yn) < np.inf)
+                        err[b] = max(err[b], np.inf if bad else q)
+            for b in range(nb):
+                accept[b] = active[b] and err[b] <= 1.0
+            for c in range(4):
+                for i in range(N):
+                    for b in range(nb):
+                        if accept[b]:
+                            y[c, i, b] = ys[c, i, b]
+                            k0[c, i, b] = k6[c, i, b]
             for b in range(nb):
                 if not active[b]:
                     continue
                 q = err[b]
-                if q <= 1.0:
-                    for c in range(4):
-                        for i in range(N):
-                            y[c, i, b] = ys[c, i, b]
-                            K[0, c, i, b] = K[6, c, i, b]
+                count[b] += 1
+                if accept[b]:
                     finished = hs[b] >= dt - tau[b]
                     tau[b] = dt if finished else tau[b] + hs[b]
-                    count[b] += 1
-                    fac = 5.0 if q == 0.0 else min(5.0, max(0.2, 0.9 * q ** -0.2))
+                    fac = min(5.0, max(0.2, 0.9 / math.sqrt(math.sqrt(max(q, 1e-300)))))
                     # A last step shortened to hit the interval end says nothing against hl.
                     hl[b] = max(hl[b], hs[b] * fac) if finished else hs[b] * fac
                     if finished:
@@ -198,9 +254,7 @@ def _integrate(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, couple
                         n_active -= 1
                         continue
                 else:
-                    fac = 0.25 if q == np.inf else max(0.2, 0.9 * q ** -0.2)
-                    hl[b] = hs[b] * fac
-                    count[b] += 1
+                    hl[b] = hs[b] * max(0.2, 0.9 / math.sqrt(math.sqrt(q)))
                 if hl[b] < 1e-13 * dt or count[b] >= max_substeps:
                     status[start + b] = STATUS_FAILED
                     active[b] = False
@@ -223,7 +277,7 @@ def integrate_into(fol, leader_pos, leader_vel, dt, h, kargs, status, substeps, 
     """Compiled entry for callers inside numba: ``kargs`` from :func:`kernel_args`."""
     _integrate(fol, leader_pos, leader_vel, dt, h, kargs[0], kargs[1], kargs[2], kargs[3], kargs[4],
                kargs[5], kargs[6], kargs[7], kargs[8], kargs[9], kargs[10], max_substeps, status,
-               substeps, _C, _A, _E)
+               substeps)
 
 
 def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.ndarray, dt: float,
@@ -246,8 +300,7 @@ def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.n
     B = fol.shape[2]
     status = np.zeros(B, dtype=np.int8)
     substeps = np.zeros(B, dtype=np.int64)
-    _integrate(fol, leader_pos, leader_vel, float(dt), h, *args, max_substeps, status, substeps,
-               _C, _A, _E)
+    _integrate(fol, leader_pos, leader_vel, float(dt), h, *args, max_substeps, status, substeps)
     return status, substeps
 
 

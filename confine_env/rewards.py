@@ -42,8 +42,9 @@ def closest_approach(ax, ay, bx, by):
 
 @_jit
 def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty, escape_factor,
-                 reward, cost, confined, escaped):
-    """Per lane: reward, cost, running ``confined`` flag (updated in place) and escape.
+                 reward, cost, confined, escaped, leader_distance):
+    """Per lane: reward, cost, running ``confined`` flag (updated in place), escape, and the
+    leader's closest approach to the target during the step.
 
     ``fol (4, N, B)``, ``rel0 (2, B)`` leader-minus-target at the step's start, ``leader`` and
     ``target (2, B)`` at its end.
@@ -67,6 +68,7 @@ def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty,
                 far = True
         lead = closest_approach(rel0[0, b], rel0[1, b], leader[0, b] - target[0, b],
                                 leader[1, b] - target[1, b])
+        leader_distance[b] = lead
         c = 1.0 if lead < R else 0.0
         cost[b] = c
         reward[b] = inside / N - outside_penalty * outside / N - keepout_penalty * c
@@ -83,9 +85,11 @@ def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.nd
         "cost": np.empty(b),
         "confined": np.ones(b, dtype=np.bool_) if confined is None else confined.copy(),
         "escaped": np.empty(b, dtype=np.bool_),
+        "leader_distance": np.empty(b),
     }
     step_outcome(np.ascontiguousarray(fol, float), np.ascontiguousarray(rel0, float),
                  np.ascontiguousarray(leader, float), np.ascontiguousarray(target, float),
                  scenario.physics.R, scenario.outside_penalty, scenario.keepout_penalty,
-                 scenario.escape_factor, out["reward"], out["cost"], out["confined"], out["escaped"])
+                 scenario.escape_factor, out["reward"], out["cost"], out["confined"], out["escaped"],
+                 out["leader_distance"])
     return out

@@ -1,0 +1,56 @@
+"""Loading saved stable-baselines3 models (and their VecNormalize statistics) as policies."""
+
+from __future__ import annotations
+
+import os
+import pickle
+
+import numpy as np
+
+__all__ = ["SB3Policy", "load_sb3_policy"]
+
+
+class SB3Policy:
+    """A saved SB3 model with optional observation normalisation, behind ``predict``."""
+
+    def __init__(self, model, obs_rms=None, clip_obs: float = 10.0, epsilon: float = 1e-8):
+        self.model = model
+        self.obs_rms = obs_rms
+        self.clip_obs = clip_obs
+        self.epsilon = epsilon
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        if self.obs_rms is None:
+            return obs
+        z = (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon)
+        return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        action, state = self.model.predict(self.normalize(np.asarray(observation)), state=state,
+                                           episode_start=episode_start, deterministic=deterministic)
+        return action, state
+
+
+def load_sb3_policy(path: str) -> SB3Policy:
+    """Load ``path`` (``model.zip``); a ``vecnormalize.pkl`` beside it is applied to observations."""
+    import torch
+    from stable_baselines3 import PPO, SAC
+
+    torch.set_num_threads(1)
+    model = None
+    errors = []
+    for cls in (PPO, SAC):
+        try:
+            model = cls.load(path, device="cpu")
+            break
+        except Exception as exc:  # noqa: BLE001 - try the next algorithm
+            errors.append(f"{cls.__name__}: {exc}")
+    if model is None:
+        raise ValueError(f"could not load an SB3 model from {path}: {'; '.join(errors)}")
+    stats = os.path.join(os.path.dirname(os.path.abspath(path)), "vecnormalize.pkl")
+    obs_rms, clip = None, 10.0
+    if os.path.exists(stats):
+        with open(stats, "rb") as f:
+            vn = pickle.load(f)
+        obs_rms, clip = vn.obs_rms, vn.clip_obs
+    return SB3Policy(model, obs_rms, clip)

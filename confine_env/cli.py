@@ -1,0 +1,95 @@
+"""``confine``: the command line. Each subcommand is a thin layer over a library function."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+__all__ = ["main"]
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from confine_env.reproduce import format_table, reproduce
+
+    rows = reproduce(out=args.out, seed=args.seed)
+    print(format_table(rows))
+    print(f"\nfigures and summary.json in {args.out}/")
+    return 0
+
+
+def _cmd_roa(args: argparse.Namespace) -> int:
+    from agents.loading import load_policy
+    from confine_env.roa import plot_sweep, r50, sweep
+    from confine_env.scenarios import make_scenario
+
+    overrides = {} if args.omega is None else {"omega": args.omega}
+    if args.leader_max_speed is not None:
+        overrides["leader_max_speed"] = args.leader_max_speed
+    scenario = make_scenario(args.scenario, **overrides)
+    policy = load_policy(args.policy, scenario, direction=args.direction)
+    radii = args.radius or [0.125]
+    results = sweep(scenario, policy, radii, samples=args.samples, seed=args.seed, progress=not args.no_progress)
+    r_half = r50(radii, [r.fraction for r in results]) if len(radii) > 1 else None
+    for res in results:
+        row = {"radius": res.radius, "samples": res.samples, "fraction": res.fraction,
+               "ci_low": res.ci_low, "ci_high": res.ci_high}
+        if len(radii) > 1:
+            row["r50"] = r_half
+        if args.json:
+            print(json.dumps(row))
+        else:
+            print(f"r={res.radius:<8g} confined {res.successes}/{res.samples} = {res.fraction:.3f} "
+                  f"[{res.ci_low:.3f}, {res.ci_high:.3f}]")
+    if len(radii) > 1 and not args.json:
+        print(f"r50 = {r_half}")
+    if args.plot:
+        plot_sweep(results, args.plot, f"{args.scenario}, {args.policy}, direction {args.direction}", r_half)
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from benchmarks.throughput import main as bench_main
+
+    return bench_main(["--quick"] if args.quick else []) or 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="confine", description="confinement-control environments and tools")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("reproduce", help="regenerate the paper's Fig. Sims and the confinement table")
+    r.add_argument("--out", default="results/reproduce")
+    r.add_argument("--seed", type=int, default=0)
+    r.set_defaults(func=_cmd_reproduce)
+
+    a = sub.add_parser("roa", help="estimate the probability of R-confinement from a 4-ball of initial states")
+    a.add_argument("--scenario", default="case1")
+    a.add_argument("--radius", type=float, action="append", help="ball radius r (repeat for a sweep)")
+    a.add_argument("--samples", type=int, default=1000)
+    a.add_argument("--seed", type=int, default=0)
+    a.add_argument("--direction", type=int, default=-1, choices=[1, -1], help="open-loop orbit direction")
+    a.add_argument("--omega", type=float, default=None, help="open-loop orbit frequency (default: the scenario's)")
+    a.add_argument("--leader-max-speed", type=float, default=None)
+    a.add_argument("--policy", default="open_loop", help="open_loop | zero | random | PATH to an SB3 model")
+    a.add_argument("--json", action="store_true", help="one JSON object per radius")
+    a.add_argument("--plot", default=None, help="write the fraction-vs-radius plot to this PNG")
+    a.add_argument("--no-progress", action="store_true")
+    a.set_defaults(func=_cmd_roa)
+
+    b = sub.add_parser("bench", help="throughput benchmark (benchmarks/throughput.py)")
+    b.add_argument("--quick", action="store_true")
+    b.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "out", None):
+        os.makedirs(args.out, exist_ok=True)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

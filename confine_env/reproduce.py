@@ -1,0 +1,131 @@
+"""Regenerate the paper's Fig. Sims (Section Simulations) for Case 1 and Case 2, in both orbit
+directions (PAPER-NOTES, erratum 1), and tabulate what was confined.
+
+``confine reproduce [--out DIR] [--seed S]`` writes one PNG per case and direction (paths of the
+leader, the followers and the target; follower-target distance against time; leader-target
+distance against time), ``summary.json``, and prints the table.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from agents.open_loop import OpenLoopLeader
+from confine_env.env import ConfineEnv
+
+__all__ = ["Rollout", "simulate", "plot", "reproduce", "format_table"]
+
+DIRECTIONS = {1: "ccw (eq:MainContr)", -1: "cw (eq:RedSys)"}
+
+
+@dataclass
+class Rollout:
+    scenario: str
+    direction: int
+    seed: int
+    t: np.ndarray
+    followers: np.ndarray  # (T, N, 4)
+    leader: np.ndarray  # (T, 2)
+    target: np.ndarray  # (T, 2)
+    leader_chord_distance: np.ndarray  # (T,) closest approach during each step
+    termination: str | None
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        return np.linalg.norm(self.followers[:, :, :2] - self.target[:, None, :], axis=2)
+
+    def summary(self) -> dict:
+        err = self.tracking_error
+        return {
+            "scenario": self.scenario,
+            "direction": self.direction,
+            "seed": self.seed,
+            "max_follower_target_distance": float(err.max()),
+            "min_leader_target_distance": float(self.leader_chord_distance[1:].min()),
+            "confined": bool(err.max() < 1.0 and self.leader_chord_distance[1:].min() >= 1.0
+                             and self.termination is None),
+            "duration": float(self.t[-1]),
+            "termination": self.termination,
+        }
+
+
+def simulate(scenario: str, direction: int, seed: int = 0, **overrides) -> Rollout:
+    """One episode of the open-loop leader with the paper's parameters and initial ball."""
+    env = ConfineEnv(scenario=scenario, **overrides)
+    leader = OpenLoopLeader.from_env(env, direction=direction)
+    _, info = env.reset(seed=seed)
+    rows = [info]
+    chord = [info["leader_distance"]]
+    for k in range(env.scenario.max_steps):
+        _, _, terminated, truncated, info = env.step(leader.action(k))
+        rows.append(info)
+        chord.append(info["leader_distance"])
+        if terminated or truncated:
+            break
+    return Rollout(scenario, direction, seed, np.array([r["t"] for r in rows]),
+                   np.array([r["followers"] for r in rows]), np.array([r["leader"] for r in rows]),
+                   np.array([r["target"] for r in rows]), np.array(chord), info["termination_reason"])
+
+
+def plot(rollout: Rollout, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    ax = axes[0]
+    ax.plot(rollout.leader[:, 0], rollout.leader[:, 1], color="C0", lw=0.3, alpha=0.5, label="leader")
+    ax.plot(rollout.target[:, 0], rollout.target[:, 1], color="C2", lw=1.5, label="target gamma(t/T)")
+    for i in range(rollout.followers.shape[1]):
+        ax.plot(rollout.followers[:, i, 0], rollout.followers[:, i, 1], color="C3", lw=0.8,
+                label="followers" if i == 0 else None)
+    ax.set_aspect("equal")
+    ax.legend(loc="upper right", fontsize=7)
+    ax.set_title(f"{rollout.scenario}, {DIRECTIONS[rollout.direction]}")
+    ax = axes[1]
+    ax.plot(rollout.t, rollout.tracking_error, lw=0.8)
+    ax.axhline(1.0, color="k", ls="--", lw=0.8)
+    ax.set_xlabel("t")
+    ax.set_ylabel("|p_i - gamma(t/T)| / R")
+    ax.set_title("follower tracking error")
+    ax = axes[2]
+    ax.plot(rollout.t, np.linalg.norm(rollout.leader - rollout.target, axis=1), lw=0.5, label="at control instants")
+    ax.plot(rollout.t[1:], rollout.leader_chord_distance[1:], lw=0.5, label="closest on each chord")
+    ax.axhline(1.0, color="k", ls="--", lw=0.8)
+    ax.set_xlabel("t")
+    ax.set_ylabel("|p_l - gamma(t/T)| / R")
+    ax.set_title("leader keep-out")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def format_table(rows: list[dict]) -> str:
+    lines = ["| scenario | direction | max follower-target distance | min leader-target distance | confined |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        end = "" if r["termination"] is None else f" ({r['termination']} at t={r['duration']:.1f})"
+        lines.append(f"| {r['scenario']} | {DIRECTIONS[r['direction']]} | {r['max_follower_target_distance']:.4f} | "
+                     f"{r['min_leader_target_distance']:.6f} | {'yes' if r['confined'] else 'no'}{end} |")
+    return "\n".join(lines)
+
+
+def reproduce(out: str = "results/reproduce", seed: int = 0, scenarios=("case1", "case2")) -> list[dict]:
+    """Simulate, plot and tabulate every scenario in both directions."""
+    os.makedirs(out, exist_ok=True)
+    rows = []
+    for name in scenarios:
+        for direction in (1, -1):
+            ro = simulate(name, direction, seed)
+            plot(ro, os.path.join(out, f"{name}_{'ccw' if direction == 1 else 'cw'}.png"))
+            rows.append(ro.summary())
+    with open(os.path.join(out, "summary.json"), "w") as f:
+        json.dump(rows, f, indent=2)
+    return rows
+

@@ -1,0 +1,162 @@
+"""Region-of-attraction estimator: the probability that a policy keeps the group R-confined.
+
+Initial states are drawn uniformly from the 4-ball of radius r about ``(gamma(0), 0, 0)``
+(PAPER-NOTES, erratum 5), exactly as the env's reset draws them. A draw succeeds when the
+Definition holds over the whole horizon: every follower strictly within R of the target and the
+leader at least R from it, at every control instant and on every leader chord (the env's
+``info["confined"]`` at the end). All draws of a radius run as one batch on the same engine as
+the envs; draws that are already decided (no longer confined) are dropped from the batch as it
+runs. The same seed gives the same normalised draws at every radius (common random numbers),
+which makes the fraction-vs-radius curve smooth.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from confine_env.engine import BatchEngine
+from confine_env.params import Scenario
+
+__all__ = ["RoaResult", "wilson_interval", "confinement_probability", "sweep", "r50", "plot_sweep"]
+
+
+@dataclass(frozen=True)
+class RoaResult:
+    radius: float
+    samples: int
+    successes: int
+    fraction: float
+    ci_low: float
+    ci_high: float
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self))
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion (95% by default)."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    denom = 1.0 + z * z / n
+    center = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, center - half), min(1.0, center + half)
+
+
+def confinement_probability(scenario: Scenario, policy, radius: float, samples: int = 1000, seed: int = 0,
+                            batch_size: int = 4096, on_step: Callable[[int], None] | None = None) -> RoaResult:
+    """Estimate P(R-confined over the horizon) for draws from the 4-ball of ``radius``.
+
+    ``policy`` has SB3's ``predict(obs, state, episode_start, deterministic)``; all draws step in
+    lockstep, so recurrent state (the open-loop leader's step count) stays uniform.
+    ``on_step(n)`` is called with the number of control steps done (for progress bars).
+    """
+    if samples < 1:
+        raise ValueError(f"samples must be >= 1, got {samples}")
+    if not (math.isfinite(radius) and radius >= 0):
+        raise ValueError(f"radius must be a finite number >= 0, got {radius}")
+    rng = np.random.default_rng(seed)
+    successes = 0
+    for start in range(0, samples, batch_size):
+        n = min(batch_size, samples - start)
+        engine = BatchEngine(scenario, n)
+        for lane in range(n):
+            followers, leader = engine.initial_state(rng, {"init_radius": radius})
+            engine.reset_lane(lane, followers, leader)
+        successes += _run_batch(engine, policy, on_step)
+    lo, hi = wilson_interval(successes, samples)
+    return RoaResult(float(radius), samples, successes, successes / samples, lo, hi)
+
+
+def _run_batch(engine: BatchEngine, policy, on_step) -> int:
+    obs = engine.observe()
+    state = None
+    episode_start = np.ones(engine.num_envs, dtype=bool)
+    steps = engine.scenario.max_steps
+    alive = engine.confined.copy()
+    done = 0
+    for k in range(steps):
+        if not alive.any():
+            break
+        if k % 64 == 63 and alive.mean() < 0.5:  # drop decided draws from the batch
+            keep = np.flatnonzero(alive)
+            engine = engine.take(keep)
+            obs = obs[keep]
+            state = None if state is None else np.asarray(state)[keep]
+            alive = alive[keep]
+            episode_start = episode_start[keep]
+        action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+        episode_start[:] = False
+        res = engine.step(np.asarray(action, dtype=np.float64).reshape(engine.num_envs, 2))
+        obs = res.obs
+        alive &= engine.confined & ~res.terminated
+        if on_step is not None:
+            on_step(1)
+        done = k + 1
+    if on_step is not None and done < steps:
+        on_step(steps - done)
+    return int(alive.sum())
+
+
+def r50(radii: Sequence[float], fractions: Sequence[float]) -> float | None:
+    """Radius where the success fraction first falls through 0.5, by linear interpolation;
+    ``None`` if it never crosses within the radii given."""
+    order = np.argsort(radii)
+    r = np.asarray(radii, float)[order]
+    f = np.asarray(fractions, float)[order]
+    for i in range(len(r) - 1):
+        if f[i] >= 0.5 > f[i + 1]:
+            return float(r[i] + (f[i] - 0.5) / (f[i] - f[i + 1]) * (r[i + 1] - r[i]))
+    return None
+
+
+def sweep(scenario: Scenario, policy, radii: Sequence[float], samples: int = 1000, seed: int = 0,
+          batch_size: int = 4096, progress: bool = False) -> list[RoaResult]:
+    """:func:`confinement_probability` at each radius (same seed: common random numbers)."""
+    bar = None
+    if progress:
+        try:
+            from tqdm.auto import tqdm
+
+            total = len(radii) * math.ceil(samples / batch_size) * scenario.max_steps
+            bar = tqdm(total=total, unit="step", desc="roa", leave=False)
+        except ImportError:
+            bar = None
+    out = []
+    for radius in radii:
+        out.append(confinement_probability(scenario, policy, radius, samples, seed, batch_size,
+                                           on_step=None if bar is None else bar.update))
+    if bar is not None:
+        bar.close()
+    return out
+
+
+def plot_sweep(results: Sequence[RoaResult], path: str, title: str = "", r50_value: float | None = None) -> None:
+    """Success fraction against radius with Wilson 95% intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    r = [x.radius for x in results]
+    f = [x.fraction for x in results]
+    err = [[x.fraction - x.ci_low for x in results], [x.ci_high - x.fraction for x in results]]
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.errorbar(r, f, yerr=err, marker="o", capsize=3)
+    ax.axhline(0.5, color="gray", lw=0.8, ls=":")
+    if r50_value is not None:
+        ax.axvline(r50_value, color="C3", lw=1, ls="--", label=f"r50 = {r50_value:.3f}")
+        ax.legend()
+    ax.set_xlabel("initial-state ball radius r")
+    ax.set_ylabel("P(R-confined over horizon)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,78 @@
+"""Region-of-attraction estimator: statistics, determinism, batching and the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from agents import OpenLoopLeader
+from confine_env import make_scenario
+from confine_env.roa import confinement_probability, r50, wilson_interval
+
+
+def test_wilson_interval_known_values():
+    lo, hi = wilson_interval(50, 100)
+    assert math.isclose(lo, 0.4038, abs_tol=1e-4) and math.isclose(hi, 0.5962, abs_tol=1e-4)
+    assert wilson_interval(0, 10)[0] < 1e-12 and wilson_interval(10, 10)[1] > 1 - 1e-12
+    assert math.isclose(wilson_interval(0, 10)[1], 0.2775, abs_tol=1e-4)
+
+
+def test_r50_interpolates():
+    assert math.isclose(r50([0.1, 0.2, 0.3], [1.0, 0.6, 0.2]), 0.225)
+    assert r50([0.1, 0.2], [1.0, 0.9]) is None
+
+
+def test_identical_draws_give_all_or_nothing():
+    """At r = 0 every draw is the same state, so the fraction is exactly 0 or 1 (catches any
+    dependence of one lane on another or on uninitialised memory)."""
+    sc = make_scenario("case1", horizon=20.0)
+    for direction in (1, -1):
+        res = confinement_probability(sc, OpenLoopLeader(sc, direction=direction), 0.0, samples=150, batch_size=64)
+        assert res.fraction in (0.0, 1.0)
+
+
+def test_matches_single_env_episodes():
+    """The batched estimator and plain single-env episodes agree draw by draw."""
+    import gymnasium as gym
+
+    import confine_env  # noqa: F401
+
+    sc = make_scenario("case1", horizon=30.0)
+    leader = OpenLoopLeader(sc, direction=-1)
+    res = confinement_probability(sc, leader, 0.15, samples=12, seed=4, batch_size=5)
+    env = gym.make("confine_env/Confine-v0", horizon=30.0).unwrapped
+    rng = np.random.default_rng(4)
+    wins = 0
+    for _ in range(12):
+        followers, lead = env.engine.initial_state(rng, {"init_radius": 0.15})
+        _, info = env.reset(options={"followers": followers, "leader": lead})
+        for k in range(sc.max_steps):
+            _, _, term, trunc, info = env.step(leader.action(k))
+            if term or trunc:
+                break
+        wins += info["confined"] and not term
+    assert res.successes == wins
+
+
+def test_cli_json():
+    out = subprocess.run([sys.executable, "-m", "confine_env.cli", "roa", "--scenario", "case1", "--radius", "0.05",
+                          "--radius", "0.3", "--samples", "16", "--seed", "0", "--direction", "-1", "--json",
+                          "--no-progress"], capture_output=True, text=True, check=True)
+    rows = [json.loads(line) for line in out.stdout.strip().splitlines()]
+    assert [r["radius"] for r in rows] == [0.05, 0.3]
+    for r in rows:
+        assert set(r) == {"radius", "samples", "fraction", "ci_low", "ci_high", "r50"}
+        assert r["ci_low"] <= r["fraction"] <= r["ci_high"]
+
+
+def test_bad_inputs():
+    sc = make_scenario("case1")
+    with pytest.raises(ValueError, match="samples"):
+        confinement_probability(sc, OpenLoopLeader(sc), 0.1, samples=0)
+    with pytest.raises(ValueError, match="radius"):
+        confinement_probability(sc, OpenLoopLeader(sc), -0.1)
