@@ -161,7 +161,7 @@ class BatchEngine:
 
     def observe(self) -> np.ndarray:
         out = np.empty((self.num_envs, self.obs_size), dtype=np.float32)
-        encode_into(self.fol, self.leader, self.leader_vel, self.target_pos, self.target_vel, self.t,
+        encode_into(self.fol, self.leader, self.leader_vel, self.target_pos, self.target_vel,
                     *self._obs_args, out)
         return out
 
@@ -231,8 +231,8 @@ def _advance(fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, ta
             reason[b] = REASON_NONE
         terminated[b] = reason[b] != REASON_NONE
         truncated[b] = steps[b] >= max_steps
-    encode_into(fol, leader, leader_vel, target_pos, target_vel, t, obs_args[0], obs_args[1], obs_args[2],
-                obs_args[3], obs_args[4], obs)
+    encode_into(fol, leader, leader_vel, target_pos, target_vel, obs_args[0], obs_args[1], obs_args[2],
+                obs_args[3], obs)
 
 
 def _as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:

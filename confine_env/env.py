@@ -34,18 +34,18 @@ class ConfineEnv(gym.Env):
     inf or a wrong shape raise ``ValueError``.
 
     ## Observation Space
-    ``Box(low, high, (7 + 4N,), float32)``, all relative to the target:
+    ``Box(low, high, (6 + 4N,), float32)``, all relative to the target:
 
     | Num | Observation | Min | Max |
     |---|---|---|---|
     | 0, 1 | leader position minus target, / R | -10 | 10 |
     | 2, 3 | target velocity gamma'(t/T) / T, / leader_max_speed | -10 | 10 |
     | 4, 5 | leader velocity applied in the last step, / leader_max_speed | -1 | 1 |
-    | 6 | elapsed fraction of the horizon, t / horizon | 0 | 1 |
-    | 7 + 4i, 8 + 4i | follower i position minus target, / R | -10 | 10 |
-    | 9 + 4i, 10 + 4i | follower i velocity, / velocity_scale | -10 | 10 |
+    | 6 + 4i, 7 + 4i | follower i position minus target, / R | -10 | 10 |
+    | 8 + 4i, 9 + 4i | follower i velocity, / velocity_scale | -10 | 10 |
 
     ``velocity_scale = R sqrt(A (alpha - 1)) / R^alpha``. Values beyond the bounds are clipped.
+    There is no clock in the observation: the task is the same at every time.
     ``observation_encoding="sorted"`` lists followers by decreasing distance from the target
     (invariant to follower labels).
 
@@ -96,7 +96,7 @@ class ConfineEnv(gym.Env):
     >>> env = gym.make("confine_env/Confine-v0")
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape, info["followers"].shape
-    ((19,), (3, 4))
+    ((18,), (3, 4))
     >>> obs, reward, terminated, truncated, info = env.step(np.array([0.0, 0.5]))
     >>> float(reward), terminated, truncated, info["confined"], info["cost"]
     (1.0, False, False, True, 0.0)

@@ -1,18 +1,18 @@
 """Observation encodings: pure functions of the batched state, and their spaces.
 
-Layout of one observation (``D = 7 + 4 N`` entries, float32):
+Layout of one observation (``D = 6 + 4 N`` entries, float32):
 
 | Num | Observation | Min | Max |
 |---|---|---|---|
 | 0, 1 | leader position minus target, / R | -10 | 10 |
 | 2, 3 | target velocity gamma'(t/T) / T, / leader_max_speed | -10 | 10 |
 | 4, 5 | leader velocity applied in the last step, / leader_max_speed | -1 | 1 |
-| 6 | elapsed fraction of the horizon, t / horizon | 0 | 1 |
-| 7 + 4i, 8 + 4i | follower i position minus target, / R | -10 | 10 |
-| 9 + 4i, 10 + 4i | follower i velocity, / velocity_scale | -10 | 10 |
+| 6 + 4i, 7 + 4i | follower i position minus target, / R | -10 | 10 |
+| 8 + 4i, 9 + 4i | follower i velocity, / velocity_scale | -10 | 10 |
 
 ``velocity_scale = R sqrt(A (alpha - 1)) / R^alpha``, the Lemma's natural frequency times R.
-Values beyond the bounds are clipped. With ``encoding="sorted"`` the followers are listed by
+Values beyond the bounds are clipped. There is deliberately no clock: the task is the same at every
+time, so a policy trained on short horizons transfers to long ones. With ``encoding="sorted"`` the followers are listed by
 decreasing distance from the target, which makes the observation invariant to follower labels.
 """
 
@@ -26,7 +26,7 @@ __all__ = ["ENCODINGS", "OBS_CLIP", "observation_size", "observation_space", "en
 
 ENCODINGS = ("plain", "sorted")
 OBS_CLIP = 10.0
-_HEAD = 7
+_HEAD = 6
 
 
 def observation_size(n_followers: int) -> int:
@@ -35,9 +35,8 @@ def observation_size(n_followers: int) -> int:
 
 def observation_space(n_followers: int) -> spaces.Box:
     high = np.full(observation_size(n_followers), OBS_CLIP, dtype=np.float32)
-    high[4:7] = 1.0
+    high[4:6] = 1.0
     low = -high
-    low[6] = 0.0
     return spaces.Box(low, high, dtype=np.float32)
 
 
@@ -48,8 +47,7 @@ def _clip(x, bound):
 
 
 @numba.njit(cache=True, nogil=True)
-def encode_into(fol, leader, leader_vel, target, target_vel, t, inv_r, inv_u, inv_v, inv_h,
-                sort, out):
+def encode_into(fol, leader, leader_vel, target, target_vel, inv_r, inv_u, inv_v, sort, out):
     """Write the observations ``(B, D)`` into ``out`` (float32)."""
     N = fol.shape[1]
     order = np.empty(N, dtype=np.int64)
@@ -61,7 +59,6 @@ def encode_into(fol, leader, leader_vel, target, target_vel, t, inv_r, inv_u, in
         out[b, 3] = _clip(target_vel[1, b] * inv_u, OBS_CLIP)
         out[b, 4] = _clip(leader_vel[0, b] * inv_u, 1.0)
         out[b, 5] = _clip(leader_vel[1, b] * inv_u, 1.0)
-        out[b, 6] = min(1.0, max(0.0, t[b] * inv_h))
         for i in range(N):
             dx = fol[0, i, b] - target[0, b]
             dy = fol[1, i, b] - target[1, b]
@@ -78,17 +75,15 @@ def encode_into(fol, leader, leader_vel, target, target_vel, t, inv_r, inv_u, in
             out[b, k + 3] = _clip(fol[3, i, b] * inv_v, OBS_CLIP)
 
 
-def encoding_constants(scenario) -> tuple[float, float, float, float]:
-    """``(1/R, 1/leader_max_speed, 1/velocity_scale, 1/horizon)``."""
-    return (1.0 / scenario.physics.R, 1.0 / scenario.leader_max_speed, 1.0 / scenario.velocity_scale,
-            1.0 / scenario.horizon_time)
+def encoding_constants(scenario) -> tuple[float, float, float]:
+    """``(1/R, 1/leader_max_speed, 1/velocity_scale)``."""
+    return 1.0 / scenario.physics.R, 1.0 / scenario.leader_max_speed, 1.0 / scenario.velocity_scale
 
 
-def encode(fol, leader, leader_vel, target, target_vel, t, scenario, encoding: str = "plain") -> np.ndarray:
-    """Observations ``(B, D)`` from ``fol (4, N, B)``, ``leader, leader_vel, target, target_vel
-    (2, B)`` and ``t (B,)``."""
+def encode(fol, leader, leader_vel, target, target_vel, scenario, encoding: str = "plain") -> np.ndarray:
+    """Observations ``(B, D)`` from ``fol (4, N, B)`` and ``leader, leader_vel, target, target_vel (2, B)``."""
     n, b = fol.shape[1], fol.shape[2]
     out = np.empty((b, observation_size(n)), dtype=np.float32)
-    arrays = [np.ascontiguousarray(a, dtype=float) for a in (fol, leader, leader_vel, target, target_vel, t)]
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (fol, leader, leader_vel, target, target_vel)]
     encode_into(*arrays, *encoding_constants(scenario), encoding == "sorted", out)
     return out

@@ -177,7 +177,7 @@ def test_info_carries_the_physical_state():
     theta = 2 * np.pi * sc.dt / sc.T
     np.testing.assert_allclose(info["target"], [2 * np.cos(theta), 2 * np.sin(theta)])
     np.testing.assert_allclose(obs[0:2], (info["leader"] - info["target"]) / sc.physics.R, rtol=1e-6)
-    np.testing.assert_allclose(obs[7:9], (info["followers"][0, :2] - info["target"]), rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(obs[6:8], (info["followers"][0, :2] - info["target"]), rtol=1e-5, atol=1e-7)
 
 
 def test_keepout_cost_and_confined_flag():
@@ -219,7 +219,7 @@ def test_sorted_encoding_is_permutation_invariant():
     o1, _ = env.reset(options={"followers": f})
     o2, _ = env.reset(options={"followers": f[[2, 0, 1]]})
     np.testing.assert_array_equal(o1, o2)
-    d = np.linalg.norm(o1[7:].reshape(3, 4)[:, :2], axis=1)
+    d = np.linalg.norm(o1[6:].reshape(3, 4)[:, :2], axis=1)
     assert np.all(np.diff(d) <= 0)
 
 

@@ -65,7 +65,7 @@ def test_too_fast_orbit_raises():
 def test_batched_predict_and_episode_start():
     sc = gym.make(ENV_ID).unwrapped.scenario
     leader = OpenLoopLeader(sc, direction=-1)
-    obs = np.zeros((3, 19), np.float32)
+    obs = np.zeros((3, 18), np.float32)
     a0, state = leader.predict(obs, None, np.ones(3, bool))
     a1, state = leader.predict(obs, state, np.array([False, True, False]))
     np.testing.assert_array_equal(a1[1], a0[1])

@@ -14,7 +14,7 @@ def test_vecenv_contract():
     venv = ConfineSB3VecEnv(num_envs=6, horizon=0.1)
     venv.seed(4)
     obs = venv.reset()
-    assert obs.shape == (6, 19) and obs.dtype == np.float32
+    assert obs.shape == (6, 18) and obs.dtype == np.float32
     for _ in range(5):
         venv.step_async(np.random.default_rng(0).uniform(-1, 1, (6, 2)))
         obs, rew, dones, infos = venv.step_wait()
@@ -22,8 +22,8 @@ def test_vecenv_contract():
     assert dones.all()  # the 0.1 horizon is 5 steps
     for info in infos:
         assert info["TimeLimit.truncated"] is True
-        assert info["terminal_observation"].shape == (19,)
-    np.testing.assert_array_equal(obs[:, 6], 0.0)  # already reset: elapsed fraction 0
+        assert info["terminal_observation"].shape == (18,)
+    np.testing.assert_allclose(obs[:, 0], venv.scenario.orbit_radius, rtol=1e-6)  # already reset: leader at its start
 
 
 def test_seed_is_applied_at_next_reset():

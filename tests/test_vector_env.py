@@ -20,7 +20,7 @@ def test_make_vec_returns_the_native_env():
     assert isinstance(venv.unwrapped, ConfineVectorEnv)
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     obs, info = venv.reset(seed=0)
-    assert obs.shape == (8, 19) and venv.observation_space.contains(obs)
+    assert obs.shape == (8, 18) and venv.observation_space.contains(obs)
     assert info["followers"].shape == (8, 3, 4) and info["_followers"].all()
 
 
@@ -70,7 +70,7 @@ def test_same_step_reports_final_obs():
     for _ in range(5):
         obs, r, te, tr, info = venv.step(np.zeros((3, 2)))
     assert tr.all() and info["_final_obs"].all()
-    assert info["final_obs"][0].shape == (19,) and np.isclose(info["final_info"]["t"][0], 0.1)
+    assert info["final_obs"][0].shape == (18,) and np.isclose(info["final_info"]["t"][0], 0.1)
     assert np.all(info["t"] == 0.0)  # already reset
 
 
