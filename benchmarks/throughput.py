@@ -188,12 +188,14 @@ def table(res: dict) -> str:
              f"{res['single_unwrapped_steps_per_s'] / pend:.2f} x Pendulum |",
              f"| ConfineEnv, gym.make (wrapped) | {res['single_wrapped_steps_per_s']:,.0f} | "
              f"{res['single_wrapped_steps_per_s'] / pend:.2f} x Pendulum |", "",
-             "| num_envs | N | env-steps/s | substeps per env-step | follower-substeps/s | CartPoleVectorEnv env-steps/s |",
+             "| num_envs | N | env-steps/s | substeps per env-step | follower-substeps/s "
+             "| CartPoleVectorEnv env-steps/s |",
              "|---|---|---|---|---|---|"]
     for row in res["vector"]:
         cart = res["cartpole_vector"][row["num_envs"]]
         lines.append(f"| {row['num_envs']} | {row['n_followers']} | {row['env_steps_per_s']:,.0f} | "
-                     f"{row['substeps_per_env_step']:.2f} | {row['follower_substeps_per_s'] / 1e6:,.1f} M | {cart:,.0f} |")
+                     f"{row['substeps_per_env_step']:.2f} | {row['follower_substeps_per_s'] / 1e6:,.1f} M "
+                     f"| {cart:,.0f} |")
     p = res["ppo_rollout"]
     lines += ["", "| PPO rollout collection | env-steps/s |", "|---|---|",
               f"| ConfineSB3VecEnv, {p['num_envs']} envs | {p['adapter_steps_per_s']:,.0f} |",

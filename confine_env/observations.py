@@ -12,7 +12,8 @@ Layout of one observation (``D = 6 + 4 N`` entries, float32):
 
 ``velocity_scale = R sqrt(A (alpha - 1)) / R^alpha``, the Lemma's natural frequency times R.
 Values beyond the bounds are clipped. There is deliberately no clock: the task is the same at every
-time, so a policy trained on short horizons transfers to long ones. With ``encoding="sorted"`` the followers are listed by
+time, so a policy trained on short horizons transfers to long ones. With ``encoding="sorted"``
+the followers are listed by
 decreasing distance from the target, which makes the observation invariant to follower labels.
 """
 
