@@ -80,11 +80,17 @@ class BatchEngine:
         self._reward_args = (float(scenario.physics.R), float(scenario.outside_penalty),
                              float(scenario.keepout_penalty), float(scenario.escape_factor))
         self._obs_args = (*encoding_constants(scenario), encoding == "sorted")
+        self._base_actions = None
+        if scenario.residual is not None:
+            from confine_env.open_loop import open_loop_actions
+
+            self._base_actions = open_loop_actions(scenario, direction=scenario.residual)
 
     def take(self, lanes: np.ndarray) -> BatchEngine:
         """A new engine holding only ``lanes`` (same scenario), their states copied."""
         lanes = np.asarray(lanes, dtype=np.int64)
         new = BatchEngine(self.scenario, max(1, len(lanes)), self.encoding)
+        new._base_actions = self._base_actions
         for name in ("fol", "leader", "leader_vel", "target_pos", "target_vel"):
             setattr(new, name, np.ascontiguousarray(getattr(self, name)[..., lanes]))
         for name in ("t", "steps", "h", "confined", "substeps"):
@@ -143,7 +149,11 @@ class BatchEngine:
         components are clipped to [-1, 1] (the nearest admissible action)."""
         sc = self.scenario
         b = self.num_envs
-        vel = np.clip(action, -1.0, 1.0).T * sc.leader_max_speed
+        applied = np.clip(action, -1.0, 1.0)
+        if self._base_actions is not None:  # residual mode: a correction to the open-loop leader
+            base = self._base_actions[np.minimum(self.steps, len(self._base_actions) - 1)]
+            applied = np.clip(base + sc.residual_scale * applied, -1.0, 1.0)
+        vel = applied.T * sc.leader_max_speed
         res = StepResult(np.empty((b, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
                          np.empty(b, dtype=bool), np.empty(b), np.empty(b, dtype=np.int8), np.empty(b))
         if self._series is None:  # a Python trajectory: evaluate it at the step's end first

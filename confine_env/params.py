@@ -124,6 +124,11 @@ class Scenario:
         keepout_penalty: reward weight on the leader's keep-out cost [-].
         rtol: relative error tolerance per integrator substep [-].
         atol: absolute error tolerance per integrator substep [length, length / time].
+        residual: residual mode: ``None`` (off), ``+1`` or ``-1``. When set, the applied action is
+            ``clip(a_ol + residual_scale * clip(a, -1, 1), -1, 1)``, with ``a_ol`` the paper's
+            open-loop leader in that orbit direction (``omega``, ``leader_start_phase``): the
+            policy learns a correction to the paper's controller, within the same speed bound.
+        residual_scale: weight of the policy's action in residual mode [-].
     """
 
     name: str = "case1"
@@ -142,6 +147,8 @@ class Scenario:
     keepout_penalty: float = 0.0
     rtol: float = 1e-10
     atol: float = 1e-10
+    residual: int | None = None
+    residual_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.physics, Physics):
@@ -170,6 +177,11 @@ class Scenario:
             raise ValueError(
                 f"omega * dt must be < pi so that the orbit is resolved, got omega={self.omega}, dt={self.dt}"
             )
+        if self.residual not in (None, 1, -1):
+            raise ValueError(f"residual must be None, +1 or -1 (open-loop orbit direction), got {self.residual!r}")
+        if self.residual is not None and self.leader_start_phase is None:
+            raise ValueError("residual mode needs a fixed leader_start_phase (the open-loop path starts there)")
+        check_range("residual_scale", self.residual_scale, 0.0, None)
         self.physics.laplacian(self.n_followers)  # validates graph indices
 
     @property

@@ -27,6 +27,7 @@ copy in the README) against the code.
 | keepout_penalty | - | - | 0 | 0 | 0 |
 | rtol | - | - | 1e-10 | 1e-10 | 1e-10 |
 | atol | - | length | 1e-10 | 1e-10 | 1e-10 |
+| residual_scale | - | - | 1 | 1 | 1 |
 <!-- parameter-table:end -->
 
 Trajectories: case1 ``Circle(radius=2, turns=1)``; case2 ``Case2Curve(amplitude=10, turns=2)``,

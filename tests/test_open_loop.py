@@ -80,3 +80,29 @@ def test_direction_matters_in_case1():
     cw = simulate("case1", -1, seed=0, init_radius=0.0).summary()
     ccw = simulate("case1", 1, seed=0, init_radius=0.0).summary()
     assert cw["confined"] and not ccw["confined"]
+
+
+def test_residual_mode_with_zero_correction_is_the_open_loop_leader():
+    plain = gym.make(ENV_ID).unwrapped
+    resid = gym.make(ENV_ID, residual=-1).unwrapped
+    leader = OpenLoopLeader.from_env(plain, direction=-1)
+    plain.reset(seed=3)
+    resid.reset(seed=3)
+    for k in range(300):
+        a = plain.step(leader.action(k))
+        b = resid.step(np.zeros(2))
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[4]["leader"], b[4]["leader"])
+
+
+def test_residual_correction_is_added_and_clipped():
+    resid = gym.make(ENV_ID, residual=1, residual_scale=0.5).unwrapped
+    base = OpenLoopLeader.from_env(resid, direction=1).action(0)
+    resid.reset(seed=0)
+    *_, info = resid.step(np.array([3.0, -0.2]))
+    want = np.clip(base + 0.5 * np.array([1.0, -0.2]), -1, 1) * resid.scenario.leader_max_speed
+    np.testing.assert_allclose(info["leader_velocity"], want, rtol=1e-12)
+    with pytest.raises(ValueError, match="residual"):
+        gym.make(ENV_ID, residual=2)
+    with pytest.raises(ValueError, match="leader_start_phase"):
+        gym.make(ENV_ID, residual=1, leader_start_phase=None)

@@ -36,7 +36,8 @@ def test_documented_defaults_equal_code(source):
         for field, row in table.items():
             code = getattr(sc.physics, field) if hasattr(sc.physics, field) else getattr(sc, field)
             assert math.isclose(_value(row[name]), float(code), rel_tol=1e-5), (name, field, row[name], code)
-    numeric = {f for f in Scenario.__dataclass_fields__ if f not in {"name", "physics", "trajectory", "horizon"}}
+    numeric = {f for f in Scenario.__dataclass_fields__
+               if f not in {"name", "physics", "trajectory", "horizon", "residual"}}
     numeric |= {f for f in Physics.__dataclass_fields__ if f != "graph"}
     assert numeric == documented_fields  # every numeric parameter is documented
 
