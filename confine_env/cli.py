@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 
 __all__ = ["main"]
@@ -25,6 +24,10 @@ def _cmd_roa(args: argparse.Namespace) -> int:
     from confine_env.scenarios import make_scenario
 
     overrides = {} if args.omega is None else {"omega": args.omega}
+    if args.policy not in ("open_loop", "zero", "random"):
+        from baselines.evaluate import model_env_kwargs
+
+        overrides.update(model_env_kwargs(args.policy))  # e.g. the residual mode it was trained in
     if args.leader_max_speed is not None:
         overrides["leader_max_speed"] = args.leader_max_speed
     scenario = make_scenario(args.scenario, **overrides)
@@ -52,7 +55,19 @@ def _cmd_roa(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from benchmarks.throughput import main as bench_main
 
-    return bench_main(["--quick"] if args.quick else []) or 0
+    return bench_main((["--quick"] if args.quick else []) + ["--out", args.out_json]) or 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from baselines.train import main as train_main
+
+    return train_main(args.rest)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from baselines.evaluate import main as evaluate_main
+
+    return evaluate_main(args.rest)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -78,16 +93,22 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--no-progress", action="store_true")
     a.set_defaults(func=_cmd_roa)
 
+    t = sub.add_parser("train", help="train a leader with SB3 (baselines/train.py; --help there)", add_help=False)
+    t.add_argument("rest", nargs=argparse.REMAINDER)
+    t.set_defaults(func=_cmd_train)
+    e = sub.add_parser("evaluate", help="compare leaders on the same seeds (baselines/evaluate.py)", add_help=False)
+    e.add_argument("rest", nargs=argparse.REMAINDER)
+    e.set_defaults(func=_cmd_evaluate)
+
     b = sub.add_parser("bench", help="throughput benchmark (benchmarks/throughput.py)")
     b.add_argument("--quick", action="store_true")
+    b.add_argument("--out-json", default="results/throughput.json")
     b.set_defaults(func=_cmd_bench)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if getattr(args, "out", None):
-        os.makedirs(args.out, exist_ok=True)
     return args.func(args)
 
 

@@ -21,8 +21,9 @@ from confine_env.trajectories import _eval_series
 
 __all__ = ["BatchEngine", "StepResult", "REASONS", "check_action", "sample_followers"]
 
-REASON_NONE, REASON_ESCAPED, REASON_INTEGRATION = 0, 1, 2
-REASONS = {REASON_NONE: None, REASON_ESCAPED: "follower_escaped", REASON_INTEGRATION: "integration_failed"}
+REASON_NONE, REASON_ESCAPED, REASON_INTEGRATION, REASON_VIOLATED = 0, 1, 2, 3
+REASONS = {REASON_NONE: None, REASON_ESCAPED: "follower_escaped", REASON_INTEGRATION: "integration_failed",
+           REASON_VIOLATED: "confinement_violated"}
 _OPTION_KEYS = ("followers", "leader", "init_radius")
 
 
@@ -78,7 +79,8 @@ class BatchEngine:
         self._no_series = (np.zeros(2), np.zeros(2), np.zeros((2, 0)), np.zeros((2, 0)), np.zeros(0))
         self._empty = np.zeros((2, b))
         self._reward_args = (float(scenario.physics.R), float(scenario.outside_penalty),
-                             float(scenario.keepout_penalty), float(scenario.escape_factor))
+                             float(scenario.keepout_penalty), float(scenario.escape_factor),
+                             float(scenario.tracking_penalty), bool(scenario.terminate_on_violation))
         self._obs_args = (*encoding_constants(scenario), encoding == "sorted")
         self._base_actions = None
         if scenario.residual is not None:
@@ -231,12 +233,14 @@ def _advance(fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, ta
                 target_vel[c, b] = tv[c, b] / T
     escaped = np.empty(B, dtype=np.bool_)
     rewards.step_outcome(fol, rel0, leader, target_pos, reward_args[0], reward_args[1], reward_args[2],
-                         reward_args[3], reward, cost, confined, escaped, leader_distance)
+                         reward_args[3], reward_args[4], reward, cost, confined, escaped, leader_distance)
     for b in range(B):
         if status[b] != kernels.STATUS_OK:
             reason[b] = REASON_INTEGRATION
         elif escaped[b]:
             reason[b] = REASON_ESCAPED
+        elif reward_args[5] and not confined[b]:
+            reason[b] = REASON_VIOLATED
         else:
             reason[b] = REASON_NONE
         terminated[b] = reason[b] != REASON_NONE

@@ -52,7 +52,7 @@ class ConfineEnv(gym.Env):
     ## Rewards
     Per step, with ``d_i`` the follower-target distances after the step:
     ``r = mean_i 1[d_i < R] - outside_penalty * mean_i min(max(0, d_i/R - 1), escape_factor - 1)
-    - keepout_penalty * cost``. ``info["cost"]`` is 1 when the leader came closer than R to the
+    - tracking_penalty * mean_i min(d_i/R, escape_factor) - keepout_penalty * cost``. ``info["cost"]`` is 1 when the leader came closer than R to the
     target at any time during the step (exact on the step's chord), else 0: the constrained-RL
     convention. ``keepout_penalty`` defaults to 0.
 
@@ -67,7 +67,8 @@ class ConfineEnv(gym.Env):
     Termination: a follower is farther than ``escape_factor * R`` from the target
     (``info["termination_reason"] == "follower_escaped"``), or the integrator could not meet its
     tolerance (``"integration_failed"``; the state is left at the start of the step and no NaN
-    is ever returned). Truncation: after ``ceil(horizon / dt)`` steps; ``horizon`` defaults to
+    is ever returned), or, with ``terminate_on_violation=True``, as soon as the Definition is
+    violated (``"confinement_violated"``). Truncation: after ``ceil(horizon / dt)`` steps; ``horizon`` defaults to
     the scenario's T (the paper's final time). The env truncates itself because the step count
     depends on ``dt`` and the scenario.
 

@@ -122,6 +122,9 @@ class Scenario:
             episode [-].
         outside_penalty: reward weight on ``max(0, d_i / R - 1)``, averaged over followers [-].
         keepout_penalty: reward weight on the leader's keep-out cost [-].
+        tracking_penalty: reward weight on the mean follower-target distance / R (dense shaping) [-].
+        terminate_on_violation: end the episode as soon as the Definition is violated (a follower
+            at R or beyond, or the leader inside R), so that the return measures confinement time.
         rtol: relative error tolerance per integrator substep [-].
         atol: absolute error tolerance per integrator substep [length, length / time].
         residual: residual mode: ``None`` (off), ``+1`` or ``-1``. When set, the applied action is
@@ -145,6 +148,8 @@ class Scenario:
     escape_factor: float = 3.0
     outside_penalty: float = 1.0
     keepout_penalty: float = 0.0
+    tracking_penalty: float = 0.0
+    terminate_on_violation: bool = False
     rtol: float = 1e-10
     atol: float = 1e-10
     residual: int | None = None
@@ -171,6 +176,9 @@ class Scenario:
         check_range("escape_factor", self.escape_factor, 1.0, None, low_open=True)
         check_range("outside_penalty", self.outside_penalty, 0.0, None)
         check_range("keepout_penalty", self.keepout_penalty, 0.0, None)
+        check_range("tracking_penalty", self.tracking_penalty, 0.0, None)
+        if not isinstance(self.terminate_on_violation, (bool, np.bool_)):
+            raise ValueError(f"terminate_on_violation must be a bool, got {self.terminate_on_violation!r}")
         check_range("rtol", self.rtol, 1e-14, 1e-2)
         check_range("atol", self.atol, 1e-16, None)
         if self.omega * self.dt >= math.pi:

@@ -4,7 +4,7 @@ Definition (R-confinement): every follower strictly within R of ``gamma(t/T)`` a
 least R from it, for all t. The reward per step is
 
 ``r = (1/N) sum_i 1[d_i < R] - outside_penalty (1/N) sum_i min(max(0, d_i/R - 1), escape_factor - 1)
-- keepout_penalty c``
+- tracking_penalty (1/N) sum_i min(d_i/R, escape_factor) - keepout_penalty c``
 
 with ``d_i`` the follower-target distances at the end of the step. The cap on the outside term
 is its value at the escape radius, so the reward stays bounded even in the step where a follower
@@ -42,7 +42,7 @@ def closest_approach(ax, ay, bx, by):
 
 @_jit
 def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty, escape_factor,
-                 reward, cost, confined, escaped, leader_distance):
+                 tracking_penalty, reward, cost, confined, escaped, leader_distance):
     """Per lane: reward, cost, running ``confined`` flag (updated in place), escape, and the
     leader's closest approach to the target during the step.
 
@@ -55,11 +55,13 @@ def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty,
     for b in range(fol.shape[2]):
         inside = 0.0
         outside = 0.0
+        tracking = 0.0
         far = False
         for i in range(N):
             dx = fol[0, i, b] - target[0, b]
             dy = fol[1, i, b] - target[1, b]
             d = math.sqrt(dx * dx + dy * dy)
+            tracking += min(d / R, escape_factor)
             if d < R:
                 inside += 1.0
             else:
@@ -71,7 +73,7 @@ def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty,
         leader_distance[b] = lead
         c = 1.0 if lead < R else 0.0
         cost[b] = c
-        reward[b] = inside / N - outside_penalty * outside / N - keepout_penalty * c
+        reward[b] = (inside - outside_penalty * outside - tracking_penalty * tracking) / N - keepout_penalty * c
         confined[b] = confined[b] and inside == N and c == 0.0
         escaped[b] = far
 
@@ -90,6 +92,6 @@ def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.nd
     step_outcome(np.ascontiguousarray(fol, float), np.ascontiguousarray(rel0, float),
                  np.ascontiguousarray(leader, float), np.ascontiguousarray(target, float),
                  scenario.physics.R, scenario.outside_penalty, scenario.keepout_penalty,
-                 scenario.escape_factor, out["reward"], out["cost"], out["confined"], out["escaped"],
+                 scenario.escape_factor, scenario.tracking_penalty, out["reward"], out["cost"], out["confined"], out["escaped"],
                  out["leader_distance"])
     return out

@@ -25,6 +25,7 @@ copy in the README) against the code.
 | escape_factor | - | - | 3 | 3 | 3 |
 | outside_penalty | - | - | 1 | 1 | 1 |
 | keepout_penalty | - | - | 0 | 0 | 0 |
+| tracking_penalty | - | - | 0 | 0 | 0 |
 | rtol | - | - | 1e-10 | 1e-10 | 1e-10 |
 | atol | - | length | 1e-10 | 1e-10 | 1e-10 |
 | residual_scale | - | - | 1 | 1 | 1 |

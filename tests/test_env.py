@@ -232,3 +232,12 @@ def test_rgb_array_render_is_headless():
     assert frame.dtype == np.uint8 and frame.shape == (500, 500, 3)
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 3  # something was drawn
     env.close()
+
+
+def test_terminate_on_violation():
+    env = gym.make(ENV_ID, terminate_on_violation=True).unwrapped
+    env.reset(seed=0)
+    *_, term, _, info = env.step(np.array([-1.0, 0.0]))  # the leader's chord crosses the R disc
+    assert term and info["termination_reason"] == "confinement_violated"
+    with pytest.raises(ValueError, match="terminate_on_violation"):
+        ConfineEnv(terminate_on_violation="yes")

@@ -48,3 +48,11 @@ def test_confined_flag_is_sticky():
     flag = np.array([False])
     out = outcome(_fol([[0, 0]]), far, far, target, sc, confined=flag)
     assert not out["confined"][0]
+
+
+def test_tracking_penalty():
+    sc = make_scenario("case1", tracking_penalty=0.5)
+    target = np.zeros((2, 1))
+    far = np.array([[5.0], [0.0]])
+    out = outcome(_fol([[0.5, 0], [0, 0.2], [0, 0]]), far, far, target, sc)
+    assert np.isclose(out["reward"][0], 1.0 - 0.5 * (0.7 / 3))

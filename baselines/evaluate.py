@@ -1,0 +1,261 @@
+"""Evaluate leaders on the same seeds: ``confine evaluate`` or ``python -m baselines.evaluate``.
+
+Policies are given as specs:
+
+* ``open_loop:cw`` / ``open_loop:ccw`` (the paper's leader, clockwise / counter-clockwise), with
+  an optional orbit frequency: ``open_loop:cw:14``;
+* ``zero`` (standing still), ``random`` (uniform actions);
+* a path to a saved SB3 model; the env options it was trained with are read from the
+  ``config.yml`` of its run folder (residual mode, for instance), while the horizon and the
+  initial ball are the evaluation's.
+
+Every policy plays the same episodes (env seeds ``seed .. seed + episodes - 1``) over the full
+horizon. Metrics per policy: R-confinement success rate over the whole horizon (the
+Definition: followers within R and leader keep-out, at every control instant and on every
+chord) with a Wilson 95% interval, mean and max tracking error (follower-target distance / R),
+keep-out violation time, and return. Output: a markdown table on stdout and in ``table.md``,
+``results.json``, ``episodes.png`` (a few episodes side by side, in the target's frame) and
+``episode.gif`` (one episode of the last policy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import yaml
+
+from agents.loading import RandomLeader, ZeroLeader
+from agents.open_loop import OpenLoopLeader
+from confine_env.roa import wilson_interval
+from confine_env.vector_env import ConfineVectorEnv
+
+SHIPPED_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_case1.zip")
+_TRAINING_ONLY = ("horizon", "init_radius", "keepout_penalty", "outside_penalty", "tracking_penalty",
+                  "terminate_on_violation")
+
+
+@dataclass
+class Metrics:
+    policy: str
+    episodes: int
+    success_rate: float
+    success_ci_low: float
+    success_ci_high: float
+    mean_tracking_error: float
+    max_tracking_error: float
+    keepout_violation_time: float
+    mean_return: float
+    std_return: float
+
+
+def resolve(spec: str) -> tuple[object | None, dict, str]:
+    """``(policy or None, env kwargs, label)``; ``None`` means "build from the scenario" (open loop)."""
+    if spec.startswith("open_loop"):
+        parts = spec.split(":")
+        direction = {"cw": -1, "ccw": 1}.get(parts[1] if len(parts) > 1 else "cw")
+        if direction is None:
+            raise ValueError(f"open_loop direction must be cw or ccw, got {spec!r}")
+        kwargs = {"omega": float(parts[2])} if len(parts) > 2 else {}
+        return direction, kwargs, spec
+    if spec == "zero":
+        return ZeroLeader(), {}, spec
+    if spec == "random":
+        return RandomLeader(), {}, spec
+    if os.path.exists(spec):
+        from agents.sb3 import load_sb3_policy
+
+        return load_sb3_policy(spec), model_env_kwargs(spec), os.path.basename(spec)
+    raise ValueError(f"unknown policy {spec!r}: open_loop:cw|ccw[:OMEGA], zero, random or a model path")
+
+
+def model_env_kwargs(path: str) -> dict:
+    """Env options a model was trained with (from its run folder's config.yml), less training-only ones."""
+    folder = os.path.dirname(os.path.abspath(path))
+    for candidate in (folder, os.path.dirname(folder)):
+        cfg = os.path.join(candidate, "config.yml")
+        if os.path.exists(cfg):
+            with open(cfg) as f:
+                kwargs = yaml.safe_load(f)["hyperparams"].get("env_kwargs", {})
+            return {k: v for k, v in kwargs.items() if k not in _TRAINING_ONLY}
+    return {}
+
+
+def run_episodes(policy, env_kwargs: dict, episodes: int, seed: int, record: int = 0):
+    """Play ``episodes`` lanes to their first end; return per-episode arrays and recorded paths."""
+    venv = ConfineVectorEnv(num_envs=episodes, **env_kwargs)
+    if isinstance(policy, int):
+        policy = OpenLoopLeader(venv.scenario, direction=policy, omega=env_kwargs.get("omega"))
+    obs, info = venv.reset(seed=seed)
+    sc = venv.scenario
+    R = sc.physics.R
+    live = np.ones(episodes, dtype=bool)
+    success = np.zeros(episodes, dtype=bool)
+    ret = np.zeros(episodes)
+    err_sum = np.zeros(episodes)
+    err_max = np.zeros(episodes)
+    steps = np.zeros(episodes)
+    violation = np.zeros(episodes)
+    paths = [[] for _ in range(record)]
+    state, start = None, np.ones(episodes, dtype=bool)
+    while live.any():
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start[:] = False
+        obs, reward, term, trunc, info = venv.step(np.asarray(action, dtype=np.float64))
+        d = np.linalg.norm(info["followers"][:, :, :2] - info["target"][:, None, :], axis=2) / R
+        ret += np.where(live, reward, 0.0)
+        err_sum += np.where(live, d.mean(axis=1), 0.0)
+        err_max = np.where(live, np.maximum(err_max, d.max(axis=1)), err_max)
+        violation += np.where(live, info["cost"] * sc.dt, 0.0)
+        steps += live
+        for i in range(record):
+            if live[i]:
+                target = info["target"][i]
+                paths[i].append((info["followers"][i, :, :2] - target, info["leader"][i] - target))
+        done = live & (term | trunc)
+        success[done] = info["confined"][done] & ~term[done]
+        live &= ~done
+    return {"success": success, "return": ret, "mean_err": err_sum / np.maximum(steps, 1), "max_err": err_max,
+            "violation": violation}, paths, sc
+
+
+def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, seed: int = 10_000,
+             init_radius: float | None = None, out: str | None = "results/evaluate", gif: bool = True,
+             **overrides) -> list[Metrics]:
+    """Evaluate every policy spec on the same seeds; write the table, JSON and plots to ``out``."""
+    rows, recorded = [], []
+    base = {"scenario": scenario, **overrides}
+    if init_radius is not None:
+        base["init_radius"] = init_radius
+    for spec in specs:
+        policy, kwargs, label = resolve(spec)
+        per, paths, sc = run_episodes(policy, {**base, **kwargs}, episodes, seed, record=3)
+        wins = int(per["success"].sum())
+        lo, hi = wilson_interval(wins, episodes)
+        rows.append(Metrics(label, episodes, wins / episodes, lo, hi, float(per["mean_err"].mean()),
+                            float(per["max_err"].mean()), float(per["violation"].mean()),
+                            float(per["return"].mean()), float(per["return"].std())))
+        recorded.append((label, paths, sc))
+    if out:
+        os.makedirs(out, exist_ok=True)
+        with open(os.path.join(out, "results.json"), "w") as f:
+            json.dump({"scenario": scenario, "episodes": episodes, "seed": seed, "init_radius": init_radius,
+                       "results": [asdict(r) for r in rows]}, f, indent=2)
+        with open(os.path.join(out, "table.md"), "w") as f:
+            f.write(format_table(rows) + "\n")
+        plot_episodes(recorded, os.path.join(out, "episodes.png"))
+        if gif:
+            write_gif(recorded[-1], os.path.join(out, "episode.gif"))
+    return rows
+
+
+def format_table(rows: list[Metrics]) -> str:
+    lines = ["| policy | success (95% CI) | mean tracking error / R | max tracking error / R | keep-out violation time "
+             "| return |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r.policy} | {r.success_rate:.3f} [{r.success_ci_low:.3f}, {r.success_ci_high:.3f}] | "
+                     f"{r.mean_tracking_error:.3f} | {r.max_tracking_error:.3f} | {r.keepout_violation_time:.3f} | "
+                     f"{r.mean_return:.1f} +- {r.std_return:.1f} |")
+    return "\n".join(lines)
+
+
+def plot_episodes(recorded, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n_rows, n_cols = len(recorded), max(len(p) for _, p, _ in recorded)
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(3.2 * n_cols, 3.2 * n_rows), squeeze=False)
+    for r, (label, paths, sc) in enumerate(recorded):
+        R = sc.physics.R
+        for c, episode in enumerate(paths):
+            ax = axes[r][c]
+            fol = np.array([e[0] for e in episode]) / R
+            lead = np.array([e[1] for e in episode]) / R
+            ax.plot(lead[:, 0], lead[:, 1], color="C0", lw=0.2, alpha=0.4)
+            for i in range(fol.shape[1]):
+                ax.plot(fol[:, i, 0], fol[:, i, 1], color="C3", lw=0.6)
+            ax.add_patch(plt.Circle((0, 0), 1.0, fill=False, ls="--", color="k", lw=0.8))
+            ax.set_xlim(-2.2, 2.2)
+            ax.set_ylim(-2.2, 2.2)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if c == 0:
+                ax.set_ylabel(label, fontsize=8)
+            if r == 0:
+                ax.set_title(f"episode {c}", fontsize=8)
+    fig.suptitle("followers (red) and leader (blue) relative to the target; dashed: R", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def write_gif(recorded, path: str, frames: int = 80) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    label, paths, sc = recorded
+    episode = paths[0]
+    R = sc.physics.R
+    fol = np.array([e[0] for e in episode]) / R
+    lead = np.array([e[1] for e in episode]) / R
+    idx = np.linspace(0, len(episode) - 1, min(frames, len(episode))).astype(int)
+    fig, ax = plt.subplots(figsize=(3.5, 3.5))
+    ax.add_patch(plt.Circle((0, 0), 1.0, fill=False, ls="--", color="k", lw=0.8))
+    ax.set_xlim(-2.2, 2.2)
+    ax.set_ylim(-2.2, 2.2)
+    ax.set_aspect("equal")
+    ax.set_title(label, fontsize=8)
+    leader_dot, = ax.plot([], [], "o", color="C0")
+    follower_dots, = ax.plot([], [], "o", color="C3", ms=4)
+
+    def update(j):
+        k = idx[j]
+        leader_dot.set_data([lead[k, 0]], [lead[k, 1]])
+        follower_dots.set_data(fol[k, :, 0], fol[k, :, 1])
+        return leader_dot, follower_dots
+
+    FuncAnimation(fig, update, frames=len(idx), blit=True).save(path, writer=PillowWriter(fps=15))
+    plt.close(fig)
+
+
+def default_policies() -> list[str]:
+    specs = ["open_loop:cw", "open_loop:ccw"]
+    if os.path.exists(SHIPPED_MODEL):
+        specs.append(SHIPPED_MODEL)
+    return specs
+
+
+def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    p = parser or argparse.ArgumentParser(prog="confine evaluate", description=__doc__.splitlines()[0])
+    p.add_argument("policies", nargs="*", help="policy specs (default: open_loop:cw, open_loop:ccw, shipped model)")
+    p.add_argument("--scenario", default="case1")
+    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--seed", type=int, default=10_000, help="first env seed (held out from training)")
+    p.add_argument("--init-radius", type=float, default=None, help="initial 4-ball radius (default: the scenario's)")
+    p.add_argument("--out", default="results/evaluate")
+    p.add_argument("--no-gif", action="store_true")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    rows = evaluate(args.policies or default_policies(), args.scenario, args.episodes, args.seed,
+                    args.init_radius, args.out, gif=not args.no_gif)
+    print(format_table(rows))
+    print(f"\n{args.episodes} episodes per policy, env seeds {args.seed}..{args.seed + args.episodes - 1}; "
+          f"results in {args.out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,209 @@
+"""Train a learned leader with stable-baselines3: ``confine train`` or ``python -m baselines.train``.
+
+A run folder (``--run-dir``, default ``runs/<algo>_<scenario>_s<seed>``) holds everything needed
+to trace and continue a result: ``config.yml`` (hyperparameters and arguments), ``command.txt``,
+``checkpoints/`` (model, VecNormalize statistics, SAC replay buffer), TensorBoard logs in ``tb/``,
+the best model by held-out evaluation in ``best/``, and the final ``model.zip``
+(+ ``vecnormalize.pkl``). ``--resume RUN_DIR`` continues from the last checkpoint; an interrupt
+(Ctrl-C or SIGTERM) writes a checkpoint before exiting, so no finished work is lost.
+
+Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (rl-zoo3's format, keyed by env
+id); ``--timesteps`` and ``--n-envs`` override theirs, ``--env-kwargs key=value`` adds env options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import re
+import shlex
+import signal
+import sys
+from typing import Any
+
+import yaml
+
+ENV_ID = "confine_env/Confine-v0"
+HYPERPARAMS = os.path.join(os.path.dirname(__file__), "hyperparams")
+_ZOO_ONLY = {"n_envs", "n_timesteps", "policy", "env_kwargs", "normalize", "env_wrapper", "frame_stack",
+             "callback", "policy_kwargs", "vec_env_wrapper"}
+
+
+def load_hyperparams(algo: str, env_id: str = ENV_ID) -> dict[str, Any]:
+    path = os.path.join(HYPERPARAMS, f"{algo}.yml")
+    if not os.path.exists(path):
+        raise ValueError(f"no hyperparameters for algo {algo!r} ({path})")
+    with open(path) as f:
+        table = yaml.safe_load(f)
+    if env_id not in table:
+        raise ValueError(f"{path} has no entry for {env_id!r}")
+    return dict(table[env_id])
+
+
+def _parse_kv(items: list[str]) -> dict[str, Any]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--env-kwargs and --hyperparams take key=value, got {item!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def make_vec_env(env_kwargs: dict, n_envs: int, seed: int, normalize: bool | dict, stats_path: str | None = None,
+                 training: bool = True):
+    """The native SB3 VecEnv, with VecMonitor and (optionally) VecNormalize."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+
+    venv = VecMonitor(ConfineSB3VecEnv(num_envs=n_envs, **env_kwargs))
+    venv.seed(seed)
+    if stats_path and os.path.exists(stats_path):
+        venv = VecNormalize.load(stats_path, venv)
+        venv.training = training
+        if not training:
+            venv.norm_reward = False
+    elif normalize:
+        kwargs = normalize if isinstance(normalize, dict) else {}
+        venv = VecNormalize(venv, training=training, **kwargs)
+    return venv
+
+
+def _last_checkpoint(run_dir: str) -> tuple[str, int] | None:
+    best = None
+    for path in glob.glob(os.path.join(run_dir, "checkpoints", "model_*_steps.zip")):
+        steps = int(re.search(r"model_(\d+)_steps", path).group(1))
+        if best is None or steps > best[1]:
+            best = (path, steps)
+    return best
+
+
+def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs: int | None = None,
+          run_dir: str | None = None, env_kwargs: dict | None = None, resume: str | None = None,
+          eval_episodes: int = 16, checkpoint_every: int = 200_000, progress: bool = True,
+          command: str | None = None, hyperparams: dict | None = None) -> str:
+    """Train and return the run folder. See the module docstring."""
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+
+    torch.set_num_threads(1)  # about 20x faster than the default for small MLPs on 2 cores
+    algos = {"ppo": PPO, "sac": SAC}
+    if resume:
+        run_dir = resume
+        with open(os.path.join(run_dir, "config.yml")) as f:
+            config = yaml.safe_load(f)
+        algo, seed = config["algo"], config["seed"]
+    else:
+        if algo not in algos:
+            raise ValueError(f"algo must be one of {sorted(algos)}, got {algo!r}")
+        hp = {**load_hyperparams(algo), **(hyperparams or {})}
+        hp["env_kwargs"] = {**hp.get("env_kwargs", {}), **(env_kwargs or {})}
+        if timesteps is not None:
+            hp["n_timesteps"] = timesteps
+        if n_envs is not None:
+            hp["n_envs"] = n_envs
+        scenario = hp["env_kwargs"].get("scenario", "case1")
+        run_dir = run_dir or os.path.join("runs", f"{algo}_{scenario}_s{seed}")
+        config = {"algo": algo, "seed": seed, "env_id": ENV_ID, "hyperparams": hp,
+                  "eval_episodes": eval_episodes, "checkpoint_every": checkpoint_every}
+        os.makedirs(run_dir, exist_ok=True)
+        with open(os.path.join(run_dir, "config.yml"), "w") as f:
+            yaml.safe_dump(config, f, sort_keys=False)
+    with open(os.path.join(run_dir, "command.txt"), "a") as f:
+        f.write((command or shlex.join(sys.argv)) + "\n")
+
+    hp = dict(config["hyperparams"])
+    total = int(float(hp.pop("n_timesteps")))
+    n = int(hp.pop("n_envs", 1))
+    env_kw = hp.pop("env_kwargs", {})
+    normalize = hp.pop("normalize", False)
+    policy = hp.pop("policy", "MlpPolicy")
+    policy_kwargs = hp.pop("policy_kwargs", None)
+    for key in _ZOO_ONLY:
+        hp.pop(key, None)
+    if isinstance(policy_kwargs, str):
+        policy_kwargs = eval(policy_kwargs, {"dict": dict, "nn": torch.nn})  # rl-zoo3 stores them as code
+    cls = algos[config["algo"]]
+    ckpt_dir = os.path.join(run_dir, "checkpoints")
+    last = _last_checkpoint(run_dir) if resume else None
+    stats = None if last is None else last[0].replace("model_", "vecnormalize_").replace("_steps.zip", "_steps.pkl")
+    venv = make_vec_env(env_kw, n, seed, normalize, stats)
+    eval_env = make_vec_env(env_kw, min(n, eval_episodes), seed + 10_000, normalize, stats, training=False)
+
+    if last is not None:
+        model = cls.load(last[0], env=venv, device="cpu")
+        buffer = last[0].replace("model_", "replay_buffer_").replace(".zip", ".pkl")
+        if cls is SAC and os.path.exists(buffer):
+            model.load_replay_buffer(buffer)
+        done = last[1]
+    else:
+        model = cls(policy, venv, seed=seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs,
+                    tensorboard_log=os.path.join(run_dir, "tb"), **hp)
+        done = 0
+    if done >= total:
+        print(f"{run_dir}: already trained for {done} >= {total} steps")
+        return run_dir
+
+    save_freq = max(1, checkpoint_every // n)
+    checkpoint = CheckpointCallback(save_freq, ckpt_dir, name_prefix="model", save_vecnormalize=True,
+                                    save_replay_buffer=cls is SAC)
+    evaluation = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=save_freq,
+                              best_model_save_path=os.path.join(run_dir, "best"), deterministic=True, verbose=0)
+
+    def save_now(tag: str) -> None:
+        model.save(os.path.join(ckpt_dir, f"model_{model.num_timesteps}_steps"))
+        if model.get_vec_normalize_env() is not None:
+            model.get_vec_normalize_env().save(os.path.join(ckpt_dir, f"vecnormalize_{model.num_timesteps}_steps.pkl"))
+        print(f"\n{tag}: checkpoint at {model.num_timesteps} steps in {ckpt_dir}; continue with --resume {run_dir}")
+
+    previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    try:
+        model.learn(total_timesteps=total - done, callback=CallbackList([checkpoint, evaluation]),
+                    reset_num_timesteps=last is None, progress_bar=progress, tb_log_name="run")
+    except KeyboardInterrupt:
+        save_now("interrupted")
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    model.save(os.path.join(run_dir, "model"))
+    if model.get_vec_normalize_env() is not None:
+        model.get_vec_normalize_env().save(os.path.join(run_dir, "vecnormalize.pkl"))
+    save_now("finished")
+    return run_dir
+
+
+def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    p = parser or argparse.ArgumentParser(prog="confine train", description=__doc__.splitlines()[0])
+    p.add_argument("--algo", default="ppo", choices=["ppo", "sac"])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--timesteps", type=float, default=None, help="override n_timesteps")
+    p.add_argument("--n-envs", type=int, default=None)
+    p.add_argument("--run-dir", default=None)
+    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE")
+    p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE", help="override the yml's values")
+    p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a run from its last checkpoint")
+    p.add_argument("--eval-episodes", type=int, default=16)
+    p.add_argument("--checkpoint-every", type=int, default=200_000, help="environment steps between checkpoints")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        run_dir = train(args.algo, args.seed, None if args.timesteps is None else int(args.timesteps), args.n_envs,
+                        args.run_dir, _parse_kv(args.env_kwargs), args.resume, args.eval_episodes,
+                        args.checkpoint_every, not args.no_progress,
+                        command=shlex.join(["confine", "train", *(sys.argv[1:] if argv is None else argv)]),
+                        hyperparams=_parse_kv(args.hyperparams))
+    except KeyboardInterrupt:
+        return 130
+    print(f"run folder: {run_dir}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
