@@ -74,10 +74,12 @@ def resolve(spec: str) -> tuple[object | None, dict, str]:
 
 
 def model_env_kwargs(path: str) -> dict:
-    """Env options a model was trained with (from its run folder's config.yml), less training-only ones."""
+    """Env options a model was trained with, less training-only ones: from ``<model>.config.yml``
+    beside it (shipped models) or the ``config.yml`` of its run folder."""
     folder = os.path.dirname(os.path.abspath(path))
-    for candidate in (folder, os.path.dirname(folder)):
-        cfg = os.path.join(candidate, "config.yml")
+    stem = os.path.splitext(os.path.abspath(path))[0]
+    for cfg in (stem + ".config.yml", os.path.join(folder, "config.yml"),
+                os.path.join(os.path.dirname(folder), "config.yml")):
         if os.path.exists(cfg):
             with open(cfg) as f:
                 kwargs = yaml.safe_load(f)["hyperparams"].get("env_kwargs", {})

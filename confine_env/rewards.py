@@ -92,6 +92,7 @@ def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.nd
     step_outcome(np.ascontiguousarray(fol, float), np.ascontiguousarray(rel0, float),
                  np.ascontiguousarray(leader, float), np.ascontiguousarray(target, float),
                  scenario.physics.R, scenario.outside_penalty, scenario.keepout_penalty,
-                 scenario.escape_factor, scenario.tracking_penalty, out["reward"], out["cost"], out["confined"], out["escaped"],
+                 scenario.escape_factor, scenario.tracking_penalty, out["reward"], out["cost"], out["confined"],
+                 out["escaped"],
                  out["leader_distance"])
     return out

@@ -4,7 +4,7 @@
 # clock, and evaluation (confine evaluate / confine roa) always uses the full horizon.
 confine_env/Confine-v0:
   n_envs: 64
-  n_timesteps: !!float 3e6
+  n_timesteps: !!float 6e6
   policy: 'MlpPolicy'
   n_steps: 256
   batch_size: 4096
