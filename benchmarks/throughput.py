@@ -33,6 +33,14 @@ ENV_ID = "confine_env/Confine-v0"
 WARMUP = 200  # control steps before timing: past the start-up transient of the step-size controller
 
 
+def _warm_up(step, max_seconds: float = 2.0) -> None:
+    start = time.perf_counter()
+    for _ in range(WARMUP):
+        step()
+        if time.perf_counter() - start > max_seconds:
+            break
+
+
 def _median_rate(fn, units_per_call: float, repeats: int, min_time: float) -> float:
     """Median over ``repeats`` of (units per second), each repeat running ``fn`` for >= min_time."""
     rates = []
@@ -56,13 +64,12 @@ def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float)
     leader = OpenLoopLeader(venv.scenario, direction=-1)
     state = {"k": 0, "substeps": 0}
 
-    def step():
-        venv.step(np.broadcast_to(leader.action(state["k"]), (num_envs, 2)))
+    def step():  # all lanes share one step count (same horizon, reset together)
+        venv.step(np.broadcast_to(leader.action(int(venv.engine.steps[0])), (num_envs, 2)))
         state["k"] += 1
         state["substeps"] += int(venv.engine.substeps.sum())
 
-    for _ in range(WARMUP):
-        step()
+    _warm_up(step)
     state.update(substeps=0, k0=state["k"])
     steps_rate = _median_rate(step, num_envs, repeats, min_time)
     substeps_per_env_step = state["substeps"] / max(1, (state["k"] - state["k0"]) * num_envs)
@@ -71,7 +78,7 @@ def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float)
             "follower_substeps_per_s": steps_rate * substeps_per_env_step * n_followers}
 
 
-def bench_single(wrapped: bool, repeats: int, min_time: float) -> float:
+def _single_stepper(wrapped: bool):
     env = gym.make(ENV_ID, init_radius=0.05) if wrapped else gym.make(ENV_ID, init_radius=0.05).unwrapped
     env.reset(seed=0)
     leader = OpenLoopLeader(env.unwrapped.scenario, direction=-1)
@@ -84,17 +91,30 @@ def bench_single(wrapped: bool, repeats: int, min_time: float) -> float:
             env.reset()
             k[0] = 0
 
-    for _ in range(WARMUP):
-        step()
-
-    return _median_rate(step, 1, repeats, min_time)
+    _warm_up(step)
+    return step
 
 
-def bench_pendulum(repeats: int, min_time: float) -> float:
+def _pendulum_stepper():
     env = gym.make("Pendulum-v1").unwrapped
     env.reset(seed=0)
     action = np.array([0.1], dtype=np.float32)
-    return _median_rate(lambda: env.step(action), 1, repeats, min_time)
+    return lambda: env.step(action)
+
+
+def bench_single_vs_pendulum(repeats: int, min_time: float) -> dict:
+    """Pendulum, ConfineEnv unwrapped and wrapped, measured in alternation; each ratio is the
+    median of per-round ratios, so a slow spell of the machine hits both sides of a ratio."""
+    steppers = {"pendulum": _pendulum_stepper(), "unwrapped": _single_stepper(False), "wrapped": _single_stepper(True)}
+    rounds = {name: [] for name in steppers}
+    for _ in range(repeats):
+        for name, fn in steppers.items():
+            rounds[name].append(_median_rate(fn, 1, 1, min_time))
+    out = {f"{name}_steps_per_s": statistics.median(r) for name, r in rounds.items()}
+    for name in ("unwrapped", "wrapped"):
+        out[f"{name}_over_pendulum"] = statistics.median(
+            [a / b for a, b in zip(rounds[name], rounds["pendulum"])])
+    return out
 
 
 def bench_cartpole_vector(num_envs: int, repeats: int, min_time: float) -> float:
@@ -165,9 +185,7 @@ def run(quick: bool = False) -> dict:
     followers_list = [1, 3, 10] if quick else [1, 3, 10, 100]
     results: dict = {"cpu": cpu_name(), "cores": os.cpu_count(), "python": sys.version.split()[0],
                      "numpy": np.__version__, "gymnasium": gym.__version__, "quick": quick}
-    results["pendulum_unwrapped_steps_per_s"] = bench_pendulum(repeats, min_time)
-    results["single_unwrapped_steps_per_s"] = bench_single(False, repeats, min_time)
-    results["single_wrapped_steps_per_s"] = bench_single(True, repeats, min_time)
+    results["single"] = bench_single_vs_pendulum(2 * repeats + 1, min_time)
     results["vector"] = []
     for n in followers_list:
         for b in num_envs_list:
@@ -180,14 +198,14 @@ def run(quick: bool = False) -> dict:
 
 
 def table(res: dict) -> str:
-    pend = res["pendulum_unwrapped_steps_per_s"]
+    one = res["single"]
     lines = [f"CPU: {res['cpu']} ({res['cores']} cores), one thread; medians of repeats.", "",
-             "| what | env-steps/s | ratio |", "|---|---|---|",
-             f"| Pendulum-v1, unwrapped (yardstick) | {pend:,.0f} | 1.00 |",
-             f"| ConfineEnv, unwrapped | {res['single_unwrapped_steps_per_s']:,.0f} | "
-             f"{res['single_unwrapped_steps_per_s'] / pend:.2f} x Pendulum |",
-             f"| ConfineEnv, gym.make (wrapped) | {res['single_wrapped_steps_per_s']:,.0f} | "
-             f"{res['single_wrapped_steps_per_s'] / pend:.2f} x Pendulum |", "",
+             "| what | env-steps/s | ratio (median of alternating rounds) |", "|---|---|---|",
+             f"| Pendulum-v1, unwrapped (yardstick) | {one['pendulum_steps_per_s']:,.0f} | 1.00 |",
+             f"| ConfineEnv, unwrapped | {one['unwrapped_steps_per_s']:,.0f} | "
+             f"{one['unwrapped_over_pendulum']:.2f} x Pendulum |",
+             f"| ConfineEnv, gym.make (wrapped) | {one['wrapped_steps_per_s']:,.0f} | "
+             f"{one['wrapped_over_pendulum']:.2f} x Pendulum |", "",
              "| num_envs | N | env-steps/s | substeps per env-step | follower-substeps/s "
              "| CartPoleVectorEnv env-steps/s |",
              "|---|---|---|---|---|---|"]

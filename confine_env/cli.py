@@ -12,7 +12,7 @@ __all__ = ["main"]
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from confine_env.reproduce import format_table, reproduce
 
-    rows = reproduce(out=args.out, seed=args.seed)
+    rows = reproduce(out=args.out, seed=args.seed, samples=args.samples)
     print(format_table(rows))
     print(f"\nfigures and summary.json in {args.out}/")
     return 0
@@ -58,16 +58,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return bench_main((["--quick"] if args.quick else []) + ["--out", args.out_json]) or 0
 
 
-def _cmd_train(args: argparse.Namespace) -> int:
-    from baselines.train import main as train_main
-
-    return train_main(args.rest)
-
-
-def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from baselines.evaluate import main as evaluate_main
-
-    return evaluate_main(args.rest)
+def _delegate(command: str, argv: list[str]) -> int:
+    """``train`` and ``evaluate`` own their argument parsers (baselines/train.py, evaluate.py)."""
+    if command == "train":
+        from baselines.train import main as sub_main
+    else:
+        from baselines.evaluate import main as sub_main
+    return sub_main(argv)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -77,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="regenerate the paper's Fig. Sims and the confinement table")
     r.add_argument("--out", default="results/reproduce")
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--samples", type=int, default=200, help="draws for the P(confined) column (0: skip)")
     r.set_defaults(func=_cmd_reproduce)
 
     a = sub.add_parser("roa", help="estimate the probability of R-confinement from a 4-ball of initial states")
@@ -93,12 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--no-progress", action="store_true")
     a.set_defaults(func=_cmd_roa)
 
-    t = sub.add_parser("train", help="train a leader with SB3 (baselines/train.py; --help there)", add_help=False)
-    t.add_argument("rest", nargs=argparse.REMAINDER)
-    t.set_defaults(func=_cmd_train)
-    e = sub.add_parser("evaluate", help="compare leaders on the same seeds (baselines/evaluate.py)", add_help=False)
-    e.add_argument("rest", nargs=argparse.REMAINDER)
-    e.set_defaults(func=_cmd_evaluate)
+    sub.add_parser("train", help="train a leader with SB3 (confine train --help)", add_help=False)
+    sub.add_parser("evaluate", help="compare leaders on the same seeds (confine evaluate --help)", add_help=False)
 
     b = sub.add_parser("bench", help="throughput benchmark (benchmarks/throughput.py)")
     b.add_argument("--quick", action="store_true")
@@ -108,6 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] in ("train", "evaluate"):
+        return _delegate(argv[0], argv[1:])
     args = build_parser().parse_args(argv)
     return args.func(args)
 

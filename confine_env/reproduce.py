@@ -16,6 +16,7 @@ import numpy as np
 
 from agents.open_loop import OpenLoopLeader
 from confine_env.env import ConfineEnv
+from confine_env.scenarios import make_scenario
 
 __all__ = ["Rollout", "simulate", "plot", "reproduce", "format_table"]
 
@@ -107,24 +108,38 @@ def plot(rollout: Rollout, path: str) -> None:
 
 
 def format_table(rows: list[dict]) -> str:
-    lines = ["| scenario | direction | max follower-target distance | min leader-target distance | confined |",
-             "|---|---|---|---|---|"]
+    lines = ["| scenario | direction | max follower-target distance | min leader-target distance | confined | "
+             "P(confined) over draws from the paper's ball [95% CI] |", "|---|---|---|---|---|---|"]
     for r in rows:
         end = "" if r["termination"] is None else f" ({r['termination']} at t={r['duration']:.1f})"
+        p = r.get("roa")
+        prob = "" if p is None else f"{p['fraction']:.3f} [{p['ci_low']:.3f}, {p['ci_high']:.3f}] of {p['samples']}"
         lines.append(f"| {r['scenario']} | {DIRECTIONS[r['direction']]} | {r['max_follower_target_distance']:.4f} | "
-                     f"{r['min_leader_target_distance']:.6f} | {'yes' if r['confined'] else 'no'}{end} |")
+                     f"{r['min_leader_target_distance']:.6f} | {'yes' if r['confined'] else 'no'}{end} | {prob} |")
     return "\n".join(lines)
 
 
-def reproduce(out: str = "results/reproduce", seed: int = 0, scenarios=("case1", "case2")) -> list[dict]:
-    """Simulate, plot and tabulate every scenario in both directions."""
+def reproduce(out: str = "results/reproduce", seed: int = 0, scenarios=("case1", "case2"),
+              samples: int = 200) -> list[dict]:
+    """Simulate, plot and tabulate every scenario in both directions. One episode shows what a
+    single draw of 3 followers does; ``samples`` draws from the same ball (the ROA estimator) say
+    how typical it is."""
+    from confine_env.roa import confinement_probability
+
     os.makedirs(out, exist_ok=True)
     rows = []
     for name in scenarios:
         for direction in (1, -1):
             ro = simulate(name, direction, seed)
             plot(ro, os.path.join(out, f"{name}_{'ccw' if direction == 1 else 'cw'}.png"))
-            rows.append(ro.summary())
+            row = ro.summary()
+            if samples:
+                sc = make_scenario(name)
+                res = confinement_probability(sc, OpenLoopLeader(sc, direction=direction), sc.init_radius,
+                                              samples, seed)
+                row["roa"] = {"samples": res.samples, "fraction": res.fraction, "ci_low": res.ci_low,
+                              "ci_high": res.ci_high}
+            rows.append(row)
     with open(os.path.join(out, "summary.json"), "w") as f:
         json.dump(rows, f, indent=2)
     return rows

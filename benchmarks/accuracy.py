@@ -1,0 +1,67 @@
+"""Integrator accuracy against scipy's DOP853 (rtol=1e-12, atol=1e-14) over a whole Case 1 episode.
+
+``python -m benchmarks.accuracy [--tol 1e-10 1e-12]`` prints, for each integrator tolerance:
+the largest error over any single control interval (the reference restarted from the env's
+state), the largest deviation of the whole trajectory from a reference that carries its own
+state, and the substeps per control step. The clockwise open-loop leader confines this draw
+(seed 1) for the whole horizon.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import gymnasium as gym
+import numpy as np
+
+import confine_env  # noqa: F401
+from agents.open_loop import OpenLoopLeader
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests"))
+from reference import reference_interval  # noqa: E402
+
+
+def measure(tol: float, seed: int = 1) -> dict:
+    env = gym.make("confine_env/Confine-v0", rtol=tol, atol=tol)
+    env.reset(seed=seed)
+    u = env.unwrapped
+    sc, ph = u.scenario, u.scenario.physics
+    leader = OpenLoopLeader.from_env(env, direction=-1)
+    carried = u.engine.fol[:, :, 0].T.copy()
+    local = trajectory = 0.0
+    substeps = steps = 0
+    for k in range(sc.max_steps):
+        action = leader.action(k)
+        leader0 = u.engine.leader[:, 0].copy()
+        start = u.engine.fol[:, :, 0].T.copy()
+        velocity = action * sc.leader_max_speed
+        restarted = reference_interval(start, leader0, velocity, sc.dt, ph.A, ph.k, ph.alpha)
+        carried = reference_interval(carried, leader0, velocity, sc.dt, ph.A, ph.k, ph.alpha)
+        _, _, term, trunc, info = env.step(action)
+        local = max(local, float(np.abs(info["followers"] - restarted).max()))
+        trajectory = max(trajectory, float(np.abs(info["followers"] - carried).max()))
+        substeps += info["substeps"]
+        steps += 1
+        if term or trunc:
+            break
+    return {"tol": tol, "steps": steps, "max_interval_error": local, "max_trajectory_error": trajectory,
+            "substeps_per_step": substeps / steps}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--tol", type=float, nargs="*", default=[1e-10, 1e-12])
+    args = p.parse_args(argv)
+    print("| rtol = atol | steps | max error over one interval | max trajectory deviation | substeps / step |")
+    print("|---|---|---|---|---|")
+    for tol in args.tol:
+        r = measure(tol)
+        print(f"| {tol:g} | {r['steps']} | {r['max_interval_error']:.2e} | {r['max_trajectory_error']:.2e} | "
+              f"{r['substeps_per_step']:.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
