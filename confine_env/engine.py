@@ -123,9 +123,9 @@ class BatchEngine:
             phase = rng.uniform(0.0, 2.0 * math.pi)
         leader = center + sc.orbit_radius * np.array([math.cos(phase), math.sin(phase)])
         if options.get("followers") is not None:
-            followers = _as_finite(options["followers"], (self.n_followers, 4), "options['followers']")
+            followers = _as_finite(options["followers"], (self.n_followers, 4), "options['followers']").copy()
         if options.get("leader") is not None:
-            leader = _as_finite(options["leader"], (2,), "options['leader']")
+            leader = _as_finite(options["leader"], (2,), "options['leader']").copy()
         if np.any(np.hypot(*(followers[:, 0:2] - leader).T) <= 0.0):
             raise ValueError("options: a follower may not start exactly on the leader")
         return followers, leader
@@ -250,25 +250,18 @@ def _advance(fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, ta
 
 
 def _as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """``value`` as a float64 array of ``shape``; ``ValueError`` naming ``name`` otherwise."""
     try:
-        arr = np.array(value, dtype=np.float64)
+        arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a float array of shape {shape}") from exc
+        raise ValueError(f"{name} must be a float array of shape {shape}, got {value!r}") from exc
     if arr.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+        raise ValueError(f"{name} must have shape {shape}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr}")
+        raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
     return arr
 
 
 def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
     """The action as float64 of ``shape``; ``ValueError`` if its shape is wrong or it is not finite."""
-    try:
-        arr = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"action must be a float array of shape {shape}, got {action!r}") from exc
-    if arr.shape != shape:
-        raise ValueError(f"action must have shape {shape}, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"action must be finite (no NaN or inf), got {arr}")
-    return arr
+    return _as_finite(action, shape, "action")

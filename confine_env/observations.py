@@ -1,20 +1,12 @@
 """Observation encodings: pure functions of the batched state, and their spaces.
 
-Layout of one observation (``D = 6 + 4 N`` entries, float32):
-
-| Num | Observation | Min | Max |
-|---|---|---|---|
-| 0, 1 | leader position minus target, / R | -10 | 10 |
-| 2, 3 | target velocity gamma'(t/T) / T, / leader_max_speed | -10 | 10 |
-| 4, 5 | leader velocity applied in the last step, / leader_max_speed | -1 | 1 |
-| 6 + 4i, 7 + 4i | follower i position minus target, / R | -10 | 10 |
-| 8 + 4i, 9 + 4i | follower i velocity, / velocity_scale | -10 | 10 |
-
-``velocity_scale = R sqrt(A (alpha - 1)) / R^alpha``, the Lemma's natural frequency times R.
-Values beyond the bounds are clipped. There is deliberately no clock: the task is the same at every
-time, so a policy trained on short horizons transfers to long ones. With ``encoding="sorted"``
-the followers are listed by
-decreasing distance from the target, which makes the observation invariant to follower labels.
+The layout (``D = 6 + 4 N`` float32 entries, all relative to the target and normalised) is
+specified once, in the Observation Space table of :class:`confine_env.env.ConfineEnv`: leader
+position (/ R), target velocity and last leader velocity (/ leader_max_speed), then per follower
+its position (/ R) and velocity (/ ``velocity_scale``), clipped to the documented bounds. There is
+deliberately no clock: the task is the same at every time, so a policy trained on short horizons
+transfers to long ones. ``encoding="sorted"`` lists the followers by decreasing distance from the
+target, which makes the observation invariant to follower labels.
 """
 
 from __future__ import annotations

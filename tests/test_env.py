@@ -241,3 +241,19 @@ def test_terminate_on_violation():
     assert term and info["termination_reason"] == "confinement_violated"
     with pytest.raises(ValueError, match="terminate_on_violation"):
         ConfineEnv(terminate_on_violation="yes")
+
+
+def test_observation_table_in_the_docstring_matches_the_space():
+    """The spec's Observation Space table gives every entry's bounds; check them for N = 3."""
+    import re
+
+    space = ConfineEnv().observation_space
+    rows = re.findall(r"^\s*\| ([0-9i +,]+) \| [^|]+ \| (-?[0-9.]+) \| (-?[0-9.]+) \|$", ConfineEnv.__doc__, re.M)
+    covered = set()
+    for num, lo, hi in rows:
+        for expr in num.split(","):
+            for i in range(3):
+                idx = eval(expr.strip().replace("i", "*" + str(i)) if "i" in expr else expr)  # "6 + 4i"
+                assert space.low[idx] == float(lo) and space.high[idx] == float(hi), (expr, idx)
+                covered.add(idx)
+    assert covered == set(range(space.shape[0]))
