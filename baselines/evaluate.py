@@ -135,7 +135,7 @@ def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, see
         base["init_radius"] = init_radius
     for spec in specs:
         policy, kwargs, label = resolve(spec)
-        per, paths, sc = run_episodes(policy, {**base, **kwargs}, episodes, seed, record=3)
+        per, paths, sc = run_episodes(policy, {**base, **kwargs}, episodes, seed, record=min(3, episodes))
         wins = int(per["success"].sum())
         lo, hi = wilson_interval(wins, episodes)
         rows.append(Metrics(label, episodes, wins / episodes, lo, hi, float(per["mean_err"].mean()),

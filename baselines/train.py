@@ -129,13 +129,13 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     cls = algos[config["algo"]]
     ckpt_dir = os.path.join(run_dir, "checkpoints")
     last = _last_checkpoint(run_dir) if resume else None
-    stats = None if last is None else last[0].replace("model_", "vecnormalize_").replace("_steps.zip", "_steps.pkl")
+    stats = None if last is None else os.path.join(ckpt_dir, f"model_vecnormalize_{last[1]}_steps.pkl")
     venv = make_vec_env(env_kw, n, seed, normalize, stats)
     eval_env = make_vec_env(env_kw, min(n, eval_episodes), seed + 10_000, normalize, stats, training=False)
 
     if last is not None:
         model = cls.load(last[0], env=venv, device="cpu")
-        buffer = last[0].replace("model_", "replay_buffer_").replace(".zip", ".pkl")
+        buffer = os.path.join(ckpt_dir, f"model_replay_buffer_{last[1]}_steps.pkl")
         if cls is SAC and os.path.exists(buffer):
             model.load_replay_buffer(buffer)
         done = last[1]
@@ -154,9 +154,13 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
                               best_model_save_path=os.path.join(run_dir, "best"), deterministic=True, verbose=0)
 
     def save_now(tag: str) -> None:
-        model.save(os.path.join(ckpt_dir, f"model_{model.num_timesteps}_steps"))
+        # the same names as CheckpointCallback, so that --resume finds either
+        steps = model.num_timesteps
+        model.save(os.path.join(ckpt_dir, f"model_{steps}_steps"))
         if model.get_vec_normalize_env() is not None:
-            model.get_vec_normalize_env().save(os.path.join(ckpt_dir, f"vecnormalize_{model.num_timesteps}_steps.pkl"))
+            model.get_vec_normalize_env().save(os.path.join(ckpt_dir, f"model_vecnormalize_{steps}_steps.pkl"))
+        if cls is SAC:
+            model.save_replay_buffer(os.path.join(ckpt_dir, f"model_replay_buffer_{steps}_steps.pkl"))
         print(f"\n{tag}: checkpoint at {model.num_timesteps} steps in {ckpt_dir}; continue with --resume {run_dir}")
 
     previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))

@@ -75,3 +75,15 @@ def test_documented_training_run(tmp_path):
     """The README's full training command (about 10 minutes on 2 cores); opt in with -m slow."""
     run = train("ppo", seed=0, run_dir=str(tmp_path / "full"), progress=False)
     assert os.path.exists(os.path.join(run, "model.zip"))
+
+
+def test_sac_smoke_run_with_replay_buffer_checkpoint(tmp_path):
+    run = train("sac", seed=0, timesteps=400, n_envs=2, run_dir=str(tmp_path / "sac"), eval_episodes=1,
+                checkpoint_every=200, progress=False, env_kwargs={"horizon": 1.0},
+                hyperparams={"learning_starts": 100, "buffer_size": 2000, "batch_size": 32, "train_freq": 1,
+                             "gradient_steps": 1})
+    assert os.path.exists(os.path.join(run, "model.zip"))
+    assert glob.glob(os.path.join(run, "checkpoints", "model_replay_buffer_*_steps.pkl"))
+    # resume finds the buffer and the statistics under CheckpointCallback's names
+    run = train(resume=run, progress=False)
+    assert os.path.exists(os.path.join(run, "model.zip"))
