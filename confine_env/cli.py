@@ -10,8 +10,16 @@ __all__ = ["main"]
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from confine_env.reproduce import format_table, reproduce
+    from confine_env.reproduce import format_pheeno_table, format_table, reproduce, reproduce_pheeno
 
+    if args.experiment == "pheeno":
+        rows = reproduce_pheeno(out=args.out)
+        print(format_pheeno_table(rows))
+        holo, robot = rows
+        print(f"\nrobot confined: {'yes' if robot['confined'] else 'no'}; robot deviates farther than the "
+              f"holonomic follower: {'yes' if robot['mean_deviation_cm'] > holo['mean_deviation_cm'] else 'no'}")
+        print(f"figure pheeno.png and pheeno.json in {args.out}/")
+        return 0
     rows = reproduce(out=args.out, seed=args.seed, samples=args.samples)
     print(format_table(rows))
     print(f"\nfigures and summary.json in {args.out}/")
@@ -30,6 +38,15 @@ def _cmd_roa(args: argparse.Namespace) -> int:
         overrides.update(model_env_kwargs(args.policy))  # e.g. the residual mode it was trained in
     if args.leader_max_speed is not None:
         overrides["leader_max_speed"] = args.leader_max_speed
+    if args.n_followers is not None:
+        overrides["n_followers"] = args.n_followers
+    if args.graph != "none":
+        from confine_env.params import named_graph
+        from confine_env.scenarios import make_scenario as _make
+
+        n = args.n_followers or _make(args.scenario).n_followers
+        overrides.update(graph=named_graph(args.graph, n), consensus_position_gain=args.consensus_gains[0],
+                         consensus_velocity_gain=args.consensus_gains[1])
     scenario = make_scenario(args.scenario, **overrides)
     policy = load_policy(args.policy, scenario, direction=args.direction)
     radii = args.radius or [0.125]
@@ -75,6 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="results/reproduce")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--samples", type=int, default=200, help="draws for the P(confined) column (0: skip)")
+    r.add_argument("--experiment", default="simulations", choices=["simulations", "pheeno"],
+                   help="the paper's Section Simulations, or its robot experiment")
     r.set_defaults(func=_cmd_reproduce)
 
     a = sub.add_parser("roa", help="estimate the probability of R-confinement from a 4-ball of initial states")
@@ -85,6 +104,10 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--direction", type=int, default=-1, choices=[1, -1], help="open-loop orbit direction")
     a.add_argument("--omega", type=float, default=None, help="open-loop orbit frequency (default: the scenario's)")
     a.add_argument("--leader-max-speed", type=float, default=None)
+    a.add_argument("--n-followers", type=int, default=None)
+    a.add_argument("--graph", default="none", choices=["none", "ring", "complete"],
+                   help="consensus coupling among followers (the paper's Remark)")
+    a.add_argument("--consensus-gains", type=float, nargs=2, default=[1.0, 1.0], metavar=("POSITION", "VELOCITY"))
     a.add_argument("--policy", default="open_loop", help="open_loop | zero | random | PATH to an SB3 model")
     a.add_argument("--json", action="store_true", help="one JSON object per radius")
     a.add_argument("--plot", default=None, help="write the fraction-vs-radius plot to this PNG")

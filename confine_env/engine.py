@@ -82,6 +82,14 @@ class BatchEngine:
                              float(scenario.keepout_penalty), float(scenario.escape_factor),
                              float(scenario.tracking_penalty), bool(scenario.terminate_on_violation))
         self._obs_args = (*encoding_constants(scenario), encoding == "sorted")
+        self.robot = None
+        if scenario.follower_model == "unicycle":
+            from confine_env import unicycle
+
+            self._robot_args = unicycle.robot_args(scenario, self.kernel_args)
+            self.robot = np.zeros((unicycle.ROBOT_STATE, n, b))
+            self.robot_held = np.zeros((2, b))  # the leader position the robot last received
+            self.robot_next_sample = np.zeros(b)
         self._base_actions = None
         if scenario.residual is not None:
             from confine_env.open_loop import open_loop_actions
@@ -97,6 +105,10 @@ class BatchEngine:
             setattr(new, name, np.ascontiguousarray(getattr(self, name)[..., lanes]))
         for name in ("t", "steps", "h", "confined", "substeps"):
             setattr(new, name, getattr(self, name)[lanes].copy())
+        if self.robot is not None:
+            new.robot = np.ascontiguousarray(self.robot[..., lanes])
+            new.robot_held = np.ascontiguousarray(self.robot_held[:, lanes])
+            new.robot_next_sample = self.robot_next_sample[lanes].copy()
         return new
 
     # ----------------------------------------------------------------- target
@@ -133,6 +145,16 @@ class BatchEngine:
     def reset_lane(self, lane: int, followers: np.ndarray, leader: np.ndarray) -> None:
         self.fol[:, :, lane] = followers.T
         self.leader[:, lane] = leader
+        if self.robot is not None:  # heading away from the leader, PI integrator empty
+            away = followers[:, 0:2] - leader
+            self.robot[0:4, :, lane] = followers.T
+            self.robot[4, :, lane] = np.arctan2(away[:, 1], away[:, 0])
+            self.robot[5, :, lane] = 0.0
+            self.robot_held[:, lane] = leader
+            self.robot_next_sample[lane] = 0.0
+            from confine_env.unicycle import robot_velocity
+
+            self.fol[2:4, :, lane] = robot_velocity(self.robot[:, :, lane : lane + 1], self._robot_args)[:, :, 0]
         self.leader_vel[:, lane] = 0.0
         self.t[lane] = 0.0
         self.steps[lane] = 0
@@ -164,7 +186,22 @@ class BatchEngine:
         else:
             pre_pos = pre_vel = self._empty
         series = self._series or self._no_series
-        _advance(self.fol, self.leader, self.leader_vel, np.ascontiguousarray(vel), self.t, self.steps,
+        status = np.zeros(b, dtype=np.int8)
+        if self.robot is not None:  # the unicycle's own integrator; the rest of the step is shared
+            from confine_env.unicycle import integrate_robots, robot_velocity
+
+            before = (self.robot.copy(), self.robot_held.copy(), self.robot_next_sample.copy())
+            integrate_robots(self.robot, self.leader, np.ascontiguousarray(vel), self.t, sc.dt, self.robot_held,
+                             self.robot_next_sample, self._robot_args)
+            bad = ~np.all(np.isfinite(self.robot), axis=(0, 1))
+            if bad.any():  # fixed-step RK4 overflowed: keep the lane's state, end its episode
+                self.robot[..., bad], self.robot_held[:, bad] = before[0][..., bad], before[1][:, bad]
+                self.robot_next_sample[bad] = before[2][bad]
+                status[bad] = kernels.STATUS_FAILED
+            self.fol[0:2] = self.robot[0:2]
+            self.fol[2:4] = robot_velocity(self.robot, self._robot_args)
+        _advance(self.robot is None, status, self.fol, self.leader, self.leader_vel, np.ascontiguousarray(vel), self.t,
+                 self.steps,
                  self.h, self.confined, self.target_pos, self.target_vel, self.substeps,
                  sc.dt, sc.max_steps, self.kernel_args, self._series is not None, series, sc.T,
                  pre_pos, pre_vel, self._reward_args, self._obs_args,
@@ -197,7 +234,7 @@ class BatchEngine:
 
 
 @numba.njit(cache=True, nogil=True)
-def _advance(fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, target_vel, substeps,
+def _advance(integrate, status, fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, target_vel, substeps,
              dt, max_steps, kargs, use_series, series, T, pre_pos, pre_vel, reward_args, obs_args,
              obs, reward, cost, terminated, truncated, reason, leader_distance):
     """One control step for every lane: physics, then target, outcome and observation, fused."""
@@ -206,8 +243,8 @@ def _advance(fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, ta
     for b in range(B):
         rel0[0, b] = leader[0, b] - target_pos[0, b]
         rel0[1, b] = leader[1, b] - target_pos[1, b]
-    status = np.zeros(B, dtype=np.int8)
-    kernels.integrate_into(fol, leader, vel, dt, h, kargs, status, substeps)
+    if integrate:  # point-mass followers (eq:MainSys); a unicycle was integrated by the caller
+        kernels.integrate_into(fol, leader, vel, dt, h, kargs, status, substeps)
     theta = np.empty(B)
     for b in range(B):
         ok = status[b] == kernels.STATUS_OK

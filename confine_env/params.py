@@ -13,7 +13,7 @@ import numpy as np
 
 from confine_env.trajectories import Circle, Trajectory
 
-__all__ = ["Physics", "Scenario", "check_range"]
+__all__ = ["Physics", "Scenario", "check_range", "named_graph"]
 
 
 def check_range(name: str, value, low=None, high=None, *, low_open=False, high_open=False,
@@ -33,6 +33,17 @@ def check_range(name: str, value, low=None, high=None, *, low_open=False, high_o
         ok = ok and (high is None or (v < high if high_open else v <= high))
     if not ok:
         raise ValueError(f"{name} must be {kind} in {rng}, got {value!r}")
+
+
+def named_graph(name: str, n: int) -> tuple[tuple[int, int], ...]:
+    """Edges of a named follower graph on ``n`` followers: ``"none"``, ``"ring"`` or ``"complete"``."""
+    if name == "none":
+        return ()
+    if name == "ring":
+        return tuple((i, (i + 1) % n) for i in range(n)) if n > 2 else ((0, 1),) if n == 2 else ()
+    if name == "complete":
+        return tuple((i, j) for i in range(n) for j in range(i + 1, n))
+    raise ValueError(f"graph name must be none, ring or complete, got {name!r}")
 
 
 @dataclass(frozen=True)
@@ -132,6 +143,18 @@ class Scenario:
             open-loop leader in that orbit direction (``omega``, ``leader_start_phase``): the
             policy learns a correction to the paper's controller, within the same speed bound.
         residual_scale: weight of the policy's action in residual mode [-].
+        follower_model: ``"point"`` (eq:MainSys, the default) or ``"unicycle"``, the
+            differential-drive robot of the experiment (:mod:`confine_env.unicycle`).
+        robot_substeps: fixed RK4 substeps per control interval for the unicycle [-].
+        robot_sensing_period: period at which the robot receives the leader's position; 0 means
+            continuously [time] (1/3 s, i.e. 3 Hz, in the experiment).
+        robot_min_speed: motor deadband: no motion below this forward speed [length / time]
+            (2 cm/s in the experiment).
+        robot_max_speed: bound on the forward speed; ``None`` for none [length / time].
+        robot_max_turn_rate: bound on the turn rate; ``None`` for none [rad / time].
+        robot_heading_kp: proportional gain of the heading PI controller [1 / time].
+        robot_heading_ki: integral gain of the heading PI controller [1 / time^2].
+        robot_heading_reference: ``"away_from_leader"`` (the paper's) or ``"desired_velocity"``.
     """
 
     name: str = "case1"
@@ -154,6 +177,15 @@ class Scenario:
     atol: float = 1e-10
     residual: int | None = None
     residual_scale: float = 1.0
+    follower_model: str = "point"
+    robot_substeps: int = 10
+    robot_sensing_period: float = 0.0
+    robot_min_speed: float = 0.0
+    robot_max_speed: float | None = None
+    robot_max_turn_rate: float | None = None
+    robot_heading_kp: float = 8.0
+    robot_heading_ki: float = 16.0
+    robot_heading_reference: str = "away_from_leader"
 
     def __post_init__(self) -> None:
         if not isinstance(self.physics, Physics):
@@ -190,6 +222,20 @@ class Scenario:
         if self.residual is not None and self.leader_start_phase is None:
             raise ValueError("residual mode needs a fixed leader_start_phase (the open-loop path starts there)")
         check_range("residual_scale", self.residual_scale, 0.0, None)
+        if self.follower_model not in ("point", "unicycle"):
+            raise ValueError(f"follower_model must be 'point' or 'unicycle', got {self.follower_model!r}")
+        check_range("robot_substeps", self.robot_substeps, 1, 100_000, integer=True)
+        object.__setattr__(self, "robot_substeps", int(self.robot_substeps))
+        check_range("robot_sensing_period", self.robot_sensing_period, 0.0, None)
+        check_range("robot_min_speed", self.robot_min_speed, 0.0, None)
+        for name in ("robot_max_speed", "robot_max_turn_rate"):
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), 0.0, None, low_open=True)
+        check_range("robot_heading_kp", self.robot_heading_kp, 0.0, None)
+        check_range("robot_heading_ki", self.robot_heading_ki, 0.0, None)
+        if self.robot_heading_reference not in ("away_from_leader", "desired_velocity"):
+            raise ValueError("robot_heading_reference must be 'away_from_leader' or 'desired_velocity', "
+                             f"got {self.robot_heading_reference!r}")
         self.physics.laplacian(self.n_followers)  # validates graph indices
 
     @property

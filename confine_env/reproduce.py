@@ -144,3 +144,73 @@ def reproduce(out: str = "results/reproduce", seed: int = 0, scenarios=("case1",
         json.dump(rows, f, indent=2)
     return rows
 
+
+
+def simulate_pheeno(direction: int = 1, robot_offset: float = -10.0, **robot_overrides) -> dict[str, Rollout]:
+    """The robot experiment (Section Robot Experiments): a simulated holonomic follower starting
+    at the centre of the leader's orbit and the differential-drive robot starting ``robot_offset``
+    cm from it along x (inside the region of confinement), under the same open-loop leader."""
+    runs = {}
+    for label, model, start in (("holonomic", "point", 0.0), ("robot", "unicycle", robot_offset)):
+        env = ConfineEnv(scenario="pheeno", follower_model=model, **(robot_overrides if model == "unicycle" else {}))
+        leader = OpenLoopLeader.from_env(env, direction=direction)
+        center = env.scenario.trajectory.position(np.zeros(1))[:, 0]
+        _, info = env.reset(options={"followers": [[center[0] + start, center[1], 0.0, 0.0]]})
+        rows, chord = [info], [info["leader_distance"]]
+        for k in range(env.scenario.max_steps):
+            _, _, terminated, truncated, info = env.step(leader.action(k))
+            rows.append(info)
+            chord.append(info["leader_distance"])
+            if terminated or truncated:
+                break
+        runs[label] = Rollout("pheeno", direction, 0, np.array([r["t"] for r in rows]),
+                              np.array([r["followers"] for r in rows]), np.array([r["leader"] for r in rows]),
+                              np.array([r["target"] for r in rows]), np.array(chord), info["termination_reason"])
+    return runs
+
+
+def reproduce_pheeno(out: str = "results/reproduce", direction: int = 1) -> list[dict]:
+    """Fig. experimentalResultsCircle: both followers' paths and deviations from gamma_E."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(out, exist_ok=True)
+    runs = simulate_pheeno(direction)
+    rows = []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    ro = runs["holonomic"]
+    axes[0].plot(ro.leader[:, 0], ro.leader[:, 1], color="C0", lw=0.3, alpha=0.5, label="leader")
+    axes[0].plot(ro.target[:, 0], ro.target[:, 1], color="C2", lw=1.5, label="gamma_E")
+    for (label, r), color in zip(runs.items(), ("C3", "k")):
+        dev = r.tracking_error[:, 0]
+        R = 38.0
+        rows.append({"follower": label, "max_deviation_cm": float(dev.max()), "mean_deviation_cm": float(dev.mean()),
+                     "confined": bool(dev.max() < R and r.termination is None), "duration_s": float(r.t[-1])})
+        axes[0].plot(r.followers[:, 0, 0], r.followers[:, 0, 1], color=color, lw=0.9, label=f"{label} follower")
+        axes[1].plot(r.t, dev, color=color, lw=0.8, label=label)
+    axes[0].set_aspect("equal")
+    axes[0].set_xlabel("x [cm]")
+    axes[0].set_ylabel("y [cm]")
+    axes[0].legend(fontsize=7, loc="upper right")
+    axes[0].set_title(f"pheeno, {DIRECTIONS[direction]}")
+    axes[1].axhline(38.0, color="gray", ls="--", lw=0.8, label="R_L = 38 cm")
+    axes[1].set_xlabel("t [s]")
+    axes[1].set_ylabel("|p - gamma_E| [cm]")
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "pheeno.png"), dpi=110)
+    plt.close(fig)
+    with open(os.path.join(out, "pheeno.json"), "w") as f:
+        json.dump(rows, f, indent=2)
+    return rows
+
+
+def format_pheeno_table(rows: list[dict]) -> str:
+    lines = ["| follower | max deviation from gamma_E [cm] | mean deviation [cm] | confined (within 38 cm) |",
+             "|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['follower']} | {r['max_deviation_cm']:.2f} | {r['mean_deviation_cm']:.2f} | "
+                     f"{'yes' if r['confined'] else 'no'} |")
+    return "\n".join(lines)

@@ -29,6 +29,11 @@ copy in the README) against the code.
 | rtol | - | - | 1e-10 | 1e-10 | 1e-10 |
 | atol | - | length | 1e-10 | 1e-10 | 1e-10 |
 | residual_scale | - | - | 1 | 1 | 1 |
+| robot_substeps | - | - | 10 | 10 | 10 |
+| robot_sensing_period | - | time | 0 | 0 | 0.333333 (1/3 s: 3 Hz) |
+| robot_min_speed | - | length/time | 0 | 0 | 2 |
+| robot_heading_kp | - | 1/time | 8 | 8 | 8 |
+| robot_heading_ki | - | 1/time^2 | 16 | 16 | 16 |
 <!-- parameter-table:end -->
 
 Trajectories: case1 ``Circle(radius=2, turns=1)``; case2 ``Case2Curve(amplitude=10, turns=2)``,
@@ -94,6 +99,8 @@ def _pheeno() -> Scenario:
         n_followers=1,
         init_radius=10.0,
         leader_max_speed=120.0,
+        robot_sensing_period=1.0 / 3.0,
+        robot_min_speed=2.0,
     )
 
 

@@ -15,9 +15,9 @@ actions = st.lists(st.tuples(finite32, finite32), min_size=1, max_size=40)
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(alpha=st.floats(1.5, 10.0), seq=actions, seed=st.integers(0, 2**31 - 1),
-       encoding=st.sampled_from(["plain", "sorted"]))
-def test_any_finite_actions_keep_obs_in_space_and_rewards_finite(alpha, seq, seed, encoding):
-    env = ConfineEnv(alpha=alpha, dt=0.05, observation_encoding=encoding, init_radius=0.5)
+       encoding=st.sampled_from(["plain", "sorted"]), model=st.sampled_from(["point", "unicycle"]))
+def test_any_finite_actions_keep_obs_in_space_and_rewards_finite(alpha, seq, seed, encoding, model):
+    env = ConfineEnv(alpha=alpha, dt=0.05, observation_encoding=encoding, init_radius=0.5, follower_model=model)
     obs, _ = env.reset(seed=seed)
     assert env.observation_space.contains(obs)
     for a in seq:

@@ -1,0 +1,89 @@
+"""The differential-drive follower: deadband, heading tracking, and the holonomic limit."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import confine_env  # noqa: F401
+from agents import OpenLoopLeader
+
+ENV_ID = "confine_env/Confine-v0"
+
+
+def _robot_env(**kw):
+    return gym.make(ENV_ID, scenario="pheeno", follower_model="unicycle", **kw).unwrapped
+
+
+def test_deadband_no_motion_below_the_threshold():
+    # far from a standing leader the commanded speed stays below 2 cm/s: the robot must not move
+    env = _robot_env()
+    _, info = env.reset(seed=0, options={"followers": [[67.0, 0.0, 1.5, 0.0]], "leader": [67.0 - 150.0, 0.0]})
+    start = info["followers"][0, :2].copy()
+    for _ in range(50):
+        *_, info = env.step(np.zeros(2))
+    np.testing.assert_array_equal(info["followers"][0, :2], start)
+    np.testing.assert_array_equal(info["followers"][0, 2:], 0.0)
+    # the same robot without a deadband creeps
+    env = _robot_env(robot_min_speed=0.0)
+    env.reset(seed=0, options={"followers": [[67.0, 0.0, 1.5, 0.0]], "leader": [67.0 - 150.0, 0.0]})
+    for _ in range(50):
+        *_, info = env.step(np.zeros(2))
+    assert np.linalg.norm(info["followers"][0, :2] - start) > 0.5  # about 1.5 cm: w decays as exp(-k t)
+
+
+@pytest.mark.parametrize("reference", ["away_from_leader", "desired_velocity"])
+def test_heading_tracks_its_reference(reference):
+    env = _robot_env(robot_heading_reference=reference, robot_min_speed=0.0)
+    env.reset(seed=0, options={"followers": [[67.0, 20.0, 1.0, 0.0]], "leader": [67.0, -25.0]})
+    env.engine.robot[4, 0, 0] += 1.0  # start one radian off
+    errors = []
+    for _ in range(40):  # 4 s, leader standing still
+        env.step(np.zeros(2))
+        r = env.engine.robot[:, 0, 0]
+        held = env.engine.robot_held[:, 0]
+        ref = np.arctan2(r[1] - held[1], r[0] - held[0]) if reference == "away_from_leader" else np.arctan2(r[3], r[2])
+        errors.append(abs((ref - r[4] + np.pi) % (2 * np.pi) - np.pi))
+    assert errors[0] > 0.3 and errors[-1] < 0.02
+
+
+def _paths(follower_model, steps=400, **kw):
+    env = gym.make(ENV_ID, scenario="pheeno", follower_model=follower_model, **kw).unwrapped
+    leader = OpenLoopLeader.from_env(env, direction=1)
+    env.reset(seed=0, options={"followers": [[67.0 + 8.0, 5.0, 0.0, 0.0]]})
+    out = []
+    for k in range(steps):
+        *_, info = env.step(leader.action(k))
+        out.append(info["followers"][0, :2])
+    return np.array(out)
+
+
+def test_fast_heading_loop_without_deadband_approaches_the_holonomic_follower():
+    holo = _paths("point", robot_sensing_period=0.0)
+    common = {"robot_min_speed": 0.0, "robot_sensing_period": 0.0, "robot_heading_reference": "desired_velocity",
+              "robot_substeps": 100}
+    fast = _paths("unicycle", robot_heading_kp=200.0, robot_heading_ki=0.0, **common)
+    slow = _paths("unicycle", robot_heading_kp=1.0, robot_heading_ki=0.0, **common)
+    fast_err = np.max(np.linalg.norm(fast - holo, axis=1))
+    slow_err = np.max(np.linalg.norm(slow - holo, axis=1))
+    assert fast_err < 0.5  # cm, over 40 s of a 38 cm orbit
+    assert slow_err > 4 * fast_err  # the limit is approached, not met by construction
+
+
+def test_bad_robot_parameters_raise():
+    with pytest.raises(ValueError, match="follower_model"):
+        gym.make(ENV_ID, follower_model="tank")
+    with pytest.raises(ValueError, match="robot_min_speed"):
+        gym.make(ENV_ID, robot_min_speed=-1.0)
+    with pytest.raises(ValueError, match="robot_heading_reference"):
+        gym.make(ENV_ID, robot_heading_reference="north")
+
+
+def test_reproduce_pheeno_writes_figure_and_confirms_the_claims(tmp_path):
+    from confine_env.reproduce import reproduce_pheeno
+
+    holo, robot = reproduce_pheeno(out=str(tmp_path))
+    assert (tmp_path / "pheeno.png").exists() and (tmp_path / "pheeno.json").exists()
+    assert holo["confined"] and robot["confined"]
+    assert robot["mean_deviation_cm"] > holo["mean_deviation_cm"]
