@@ -44,7 +44,7 @@ def test_gymnasium_check_env_has_no_warnings(kwargs):
 
 
 def test_sb3_check_env_has_no_warnings():
-    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+    sb3_check_env = pytest.importorskip("stable_baselines3.common.env_checker").check_env
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

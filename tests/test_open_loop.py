@@ -7,8 +7,6 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.monitor import Monitor
 
 import confine_env  # noqa: F401
 from agents import OpenLoopLeader
@@ -17,6 +15,10 @@ ENV_ID = "confine_env/Confine-v0"
 
 
 def test_evaluate_policy_runs():
+    sb3 = pytest.importorskip("stable_baselines3.common.evaluation")
+    from stable_baselines3.common.monitor import Monitor
+
+    evaluate_policy = sb3.evaluate_policy
     env = Monitor(gym.make(ENV_ID, horizon=5.0))
     mean, std = evaluate_policy(OpenLoopLeader.from_env(env, direction=-1), env, n_eval_episodes=2)
     assert np.isfinite(mean) and mean > 0
