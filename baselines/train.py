@@ -20,6 +20,7 @@ import re
 import shlex
 import signal
 import sys
+import zipfile
 from typing import Any
 
 import yaml
@@ -71,13 +72,26 @@ def make_vec_env(env_kwargs: dict, n_envs: int, seed: int, normalize: bool | dic
     return venv
 
 
+def _readable(path: str) -> bool:
+    """A checkpoint zip that a kill interrupted mid-write is incomplete: skip it."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return "data" in z.namelist() and z.testzip() is None
+    except (zipfile.BadZipFile, OSError):
+        return False
+
+
 def _last_checkpoint(run_dir: str) -> tuple[str, int] | None:
-    best = None
+    """The newest complete checkpoint ``(path, steps)`` of a run, or ``None``."""
+    found = []
     for path in glob.glob(os.path.join(run_dir, "checkpoints", "model_*_steps.zip")):
-        steps = int(re.search(r"model_(\d+)_steps", path).group(1))
-        if best is None or steps > best[1]:
-            best = (path, steps)
-    return best
+        match = re.search(r"model_(\d+)_steps\.zip$", path)
+        if match:
+            found.append((int(match.group(1)), path))
+    for steps, path in sorted(found, reverse=True):
+        if _readable(path):
+            return path, steps
+    return None
 
 
 def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs: int | None = None,

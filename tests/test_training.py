@@ -87,3 +87,15 @@ def test_sac_smoke_run_with_replay_buffer_checkpoint(tmp_path):
     # resume finds the buffer and the statistics under CheckpointCallback's names
     run = train(resume=run, progress=False)
     assert os.path.exists(os.path.join(run, "model.zip"))
+
+
+def test_resume_skips_a_checkpoint_cut_short_by_a_kill(tmp_path):
+    from baselines.train import _last_checkpoint
+
+    ckpt = tmp_path / "checkpoints"
+    ckpt.mkdir()
+    run = train("ppo", seed=0, timesteps=512, n_envs=8, run_dir=str(tmp_path), eval_episodes=1,
+                checkpoint_every=256, progress=False, hyperparams=SMALL, env_kwargs={"horizon": 1.0})
+    good = _last_checkpoint(run)
+    (ckpt / "model_999999_steps.zip").write_bytes(b"PK\x03\x04 truncated")  # a write the kill interrupted
+    assert _last_checkpoint(run) == good
