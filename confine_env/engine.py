@@ -91,6 +91,8 @@ class BatchEngine:
             self.robot_held = np.zeros((2, b))  # the leader position the robot last received
             self.robot_next_sample = np.zeros(b)
         self._base_actions = None
+        self._no_base = np.zeros((0, 2))
+        self._max_steps = scenario.max_steps
         if scenario.residual is not None:
             from confine_env.open_loop import open_loop_actions
 
@@ -173,11 +175,9 @@ class BatchEngine:
         components are clipped to [-1, 1] (the nearest admissible action)."""
         sc = self.scenario
         b = self.num_envs
-        applied = np.clip(action, -1.0, 1.0)
-        if self._base_actions is not None:  # residual mode: a correction to the open-loop leader
-            base = self._base_actions[np.minimum(self.steps, len(self._base_actions) - 1)]
-            applied = np.clip(base + sc.residual_scale * applied, -1.0, 1.0)
-        vel = applied.T * sc.leader_max_speed
+        vel = np.empty((2, b))
+        base = self._no_base if self._base_actions is None else self._base_actions
+        _leader_velocity(action, base, self.steps, sc.residual_scale, sc.leader_max_speed, vel)
         res = StepResult(np.empty((b, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
                          np.empty(b, dtype=bool), np.empty(b), np.empty(b, dtype=np.int8), np.empty(b))
         if self._series is None:  # a Python trajectory: evaluate it at the step's end first
@@ -191,7 +191,7 @@ class BatchEngine:
             from confine_env.unicycle import integrate_robots, robot_velocity
 
             before = (self.robot.copy(), self.robot_held.copy(), self.robot_next_sample.copy())
-            integrate_robots(self.robot, self.leader, np.ascontiguousarray(vel), self.t, sc.dt, self.robot_held,
+            integrate_robots(self.robot, self.leader, vel, self.t, sc.dt, self.robot_held,
                              self.robot_next_sample, self._robot_args)
             bad = ~np.all(np.isfinite(self.robot), axis=(0, 1))
             if bad.any():  # fixed-step RK4 overflowed: keep the lane's state, end its episode
@@ -200,10 +200,10 @@ class BatchEngine:
                 status[bad] = kernels.STATUS_FAILED
             self.fol[0:2] = self.robot[0:2]
             self.fol[2:4] = robot_velocity(self.robot, self._robot_args)
-        _advance(self.robot is None, status, self.fol, self.leader, self.leader_vel, np.ascontiguousarray(vel), self.t,
+        _advance(self.robot is None, status, self.fol, self.leader, self.leader_vel, vel, self.t,
                  self.steps,
                  self.h, self.confined, self.target_pos, self.target_vel, self.substeps,
-                 sc.dt, sc.max_steps, self.kernel_args, self._series is not None, series, sc.T,
+                 sc.dt, self._max_steps, self.kernel_args, self._series is not None, series, sc.T,
                  pre_pos, pre_vel, self._reward_args, self._obs_args,
                  res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason, res.leader_distance)
         return res
@@ -231,6 +231,20 @@ class BatchEngine:
             "termination_reason": REASONS[int(reason)],
             "substeps": int(self.substeps[lane]),
         }
+
+
+@numba.njit(cache=True, nogil=True)
+def _leader_velocity(action, base, steps, residual_scale, vmax, vel):
+    """Applied leader velocities ``(2, B)``: actions clipped to [-1, 1] (the nearest admissible
+    action) and, in residual mode (``base`` non-empty), added to the open-loop action of each
+    lane's step and clipped again; then scaled by ``leader_max_speed``."""
+    last = base.shape[0] - 1
+    for b in range(action.shape[0]):
+        for c in range(2):
+            a = min(1.0, max(-1.0, action[b, c]))
+            if last >= 0:
+                a = min(1.0, max(-1.0, base[min(steps[b], last), c] + residual_scale * a))
+            vel[c, b] = a * vmax
 
 
 @numba.njit(cache=True, nogil=True)
@@ -294,7 +308,7 @@ def _as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:
         raise ValueError(f"{name} must be a float array of shape {shape}, got {value!r}") from exc
     if arr.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
     return arr
 
