@@ -56,10 +56,10 @@ def _median_rate(fn, units_per_call: float, repeats: int, min_time: float) -> fl
     return statistics.median(rates)
 
 
-def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float) -> dict:
+def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float, threads: int = 1) -> dict:
     """Case 1 under the paper's (clockwise) open-loop leader, from the 0.05 ball (which it always
     confines), after a 200-step warm-up: the motion a training or ROA run spends its time in."""
-    venv = ConfineVectorEnv(num_envs=num_envs, n_followers=n_followers, init_radius=0.05)
+    venv = ConfineVectorEnv(num_envs=num_envs, n_followers=n_followers, init_radius=0.05, num_threads=threads)
     venv.reset(seed=0)
     leader = OpenLoopLeader(venv.scenario, direction=-1)
     state = {"k": 0, "substeps": 0}
@@ -73,7 +73,7 @@ def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float)
     state.update(substeps=0, k0=state["k"])
     steps_rate = _median_rate(step, num_envs, repeats, min_time)
     substeps_per_env_step = state["substeps"] / max(1, (state["k"] - state["k0"]) * num_envs)
-    return {"num_envs": num_envs, "n_followers": n_followers, "env_steps_per_s": steps_rate,
+    return {"num_envs": num_envs, "n_followers": n_followers, "threads": threads, "env_steps_per_s": steps_rate,
             "substeps_per_env_step": substeps_per_env_step,
             "follower_substeps_per_s": steps_rate * substeps_per_env_step * n_followers}
 
@@ -192,6 +192,7 @@ def run(quick: bool = False) -> dict:
             if quick and n * b > 4096 * 10:
                 continue
             results["vector"].append(bench_vector(b, n, repeats, min_time))
+    results["vector"].append(bench_vector(4096, 3, repeats, min_time, threads=os.cpu_count() or 1))
     results["cartpole_vector"] = {b: bench_cartpole_vector(b, repeats, min_time) for b in num_envs_list}
     results["ppo_rollout"] = bench_ppo_rollout(8, 64 if quick else 256, 2 if quick else 3)
     return results
@@ -211,7 +212,8 @@ def table(res: dict) -> str:
              "|---|---|---|---|---|---|"]
     for row in res["vector"]:
         cart = res["cartpole_vector"][row["num_envs"]]
-        lines.append(f"| {row['num_envs']} | {row['n_followers']} | {row['env_steps_per_s']:,.0f} | "
+        threads = "" if row["threads"] == 1 else f" ({row['threads']} threads)"
+        lines.append(f"| {row['num_envs']}{threads} | {row['n_followers']} | {row['env_steps_per_s']:,.0f} | "
                      f"{row['substeps_per_env_step']:.2f} | {row['follower_substeps_per_s'] / 1e6:,.1f} M "
                      f"| {cart:,.0f} |")
     p = res["ppo_rollout"]

@@ -50,7 +50,8 @@ def _cmd_roa(args: argparse.Namespace) -> int:
     scenario = make_scenario(args.scenario, **overrides)
     policy = load_policy(args.policy, scenario, direction=args.direction)
     radii = args.radius or [0.125]
-    results = sweep(scenario, policy, radii, samples=args.samples, seed=args.seed, progress=not args.no_progress)
+    results = sweep(scenario, policy, radii, samples=args.samples, seed=args.seed, progress=not args.no_progress,
+                    num_threads=args.threads)
     r_half = r50(radii, [r.fraction for r in results]) if len(radii) > 1 else None
     for res in results:
         row = {"radius": res.radius, "samples": res.samples, "fraction": res.fraction,
@@ -112,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--json", action="store_true", help="one JSON object per radius")
     a.add_argument("--plot", default=None, help="write the fraction-vs-radius plot to this PNG")
     a.add_argument("--no-progress", action="store_true")
+    a.add_argument("--threads", type=int, default=1, help="integrate on this many threads (opt-in)")
     a.set_defaults(func=_cmd_roa)
 
     sub.add_parser("train", help="train a leader with SB3 (confine train --help)", add_help=False)

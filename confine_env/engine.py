@@ -54,10 +54,12 @@ def sample_followers(rng: np.random.Generator, n: int, radius: float, center: np
 class BatchEngine:
     """Batched state, reset and step. Not a Gymnasium env itself: the envs wrap it."""
 
-    def __init__(self, scenario: Scenario, num_envs: int = 1, encoding: str = "plain"):
+    def __init__(self, scenario: Scenario, num_envs: int = 1, encoding: str = "plain", num_threads: int = 1):
         if encoding not in ENCODINGS:
             raise ValueError(f"observation_encoding must be one of {ENCODINGS}, got {encoding!r}")
         check_range("num_envs", num_envs, 1, None, integer=True)
+        check_range("num_threads", num_threads, 1, 256, integer=True)
+        self.num_threads = int(num_threads)
         self.scenario = scenario
         self.encoding = encoding
         self.num_envs = int(num_envs)
@@ -101,7 +103,7 @@ class BatchEngine:
     def take(self, lanes: np.ndarray) -> BatchEngine:
         """A new engine holding only ``lanes`` (same scenario), their states copied."""
         lanes = np.asarray(lanes, dtype=np.int64)
-        new = BatchEngine(self.scenario, max(1, len(lanes)), self.encoding)
+        new = BatchEngine(self.scenario, max(1, len(lanes)), self.encoding, self.num_threads)
         new._base_actions = self._base_actions
         for name in ("fol", "leader", "leader_vel", "target_pos", "target_vel"):
             setattr(new, name, np.ascontiguousarray(getattr(self, name)[..., lanes]))
@@ -187,6 +189,10 @@ class BatchEngine:
             pre_pos = pre_vel = self._empty
         series = self._series or self._no_series
         status = np.zeros(b, dtype=np.int8)
+        threaded = self.robot is None and self.num_threads > 1
+        if threaded:  # the same kernel, its lane blocks shared among threads (opt-in)
+            status, self.substeps = kernels.integrate_interval(self.fol, self.leader, vel, sc.dt, self.h,
+                                                               self.kernel_args, threads=self.num_threads)
         if self.robot is not None:  # the unicycle's own integrator; the rest of the step is shared
             from confine_env.unicycle import integrate_robots, robot_velocity
 
@@ -200,7 +206,7 @@ class BatchEngine:
                 status[bad] = kernels.STATUS_FAILED
             self.fol[0:2] = self.robot[0:2]
             self.fol[2:4] = robot_velocity(self.robot, self._robot_args)
-        _advance(self.robot is None, status, self.fol, self.leader, self.leader_vel, vel, self.t,
+        _advance(self.robot is None and not threaded, status, self.fol, self.leader, self.leader_vel, vel, self.t,
                  self.steps,
                  self.h, self.confined, self.target_pos, self.target_vel, self.substeps,
                  sc.dt, self._max_steps, self.kernel_args, self._series is not None, series, sc.T,

@@ -164,12 +164,41 @@ def _stage_leader(lx, ly, lpos, lvel, start, tau, hs, c, nb):
         ly[b] = lpos[1, start + b] + lvel[1, start + b] * ts
 
 
+@numba.njit(inline="always")
+def _block_size(B):
+    return max(8, min(_BLOCK, B))
+
+
 @_jit
 def _integrate(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
                rtol, atol, max_substeps, status, substeps):
+    B = fol.shape[2]
+    block = _block_size(B)
+    _integrate_blocks(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
+                      rtol, atol, max_substeps, status, substeps, 0, (B + block - 1) // block)
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, parallel=True)
+def _integrate_threads(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
+                       rtol, atol, max_substeps, status, substeps, chunks):
+    """The same blocks as :func:`_integrate`, shared among threads: each block's arithmetic is
+    unchanged, so the result is bit-identical to the serial one."""
+    B = fol.shape[2]
+    block = _block_size(B)
+    n_blocks = (B + block - 1) // block
+    per = (n_blocks + chunks - 1) // chunks
+    for c in numba.prange(chunks):
+        _integrate_blocks(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
+                          rtol, atol, max_substeps, status, substeps, c * per, min(n_blocks, (c + 1) * per))
+
+
+@_jit
+def _integrate_blocks(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
+                      rtol, atol, max_substeps, status, substeps, first, last):
+    """Blocks ``first .. last`` of lanes, each integrated over the interval with its own work arrays."""
     N = fol.shape[1]
     B = fol.shape[2]
-    block = max(8, min(_BLOCK, B))
+    block = _block_size(B)
     K = np.empty((7, 4, N, block))
     k0, k1, k2, k3, k4, k5, k6 = K[0], K[1], K[2], K[3], K[4], K[5], K[6]
     y = np.empty((4, N, block))
@@ -183,7 +212,7 @@ def _integrate(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, couple
     accept = np.empty(block, dtype=np.bool_)
     active = np.empty(block, dtype=np.bool_)
     count = np.empty(block, dtype=np.int64)
-    for start in range(0, B, block):
+    for start in range(first * block, min(B, last * block), block):
         nb = min(block, B - start)
         for c in range(4):
             for i in range(N):
@@ -281,7 +310,8 @@ def integrate_into(fol, leader_pos, leader_vel, dt, h, kargs, status, substeps, 
 
 
 def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.ndarray, dt: float,
-                       h: np.ndarray, args: tuple, max_substeps: int = 200_000) -> tuple[np.ndarray, np.ndarray]:
+                       h: np.ndarray, args: tuple, max_substeps: int = 200_000,
+                       threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Advance every lane by one control interval, in place.
 
     Args:
@@ -292,6 +322,8 @@ def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.n
         h: ``(B,)`` suggested substep per lane; updated.
         args: from :func:`kernel_args`.
         max_substeps: substeps (accepted plus rejected) after which a lane fails.
+        threads: share the lane blocks among this many threads (opt-in: with the other core busy,
+            threads only add overhead). The result is bit-identical to ``threads=1``.
 
     Returns:
         ``(status, substeps)``: per lane, ``STATUS_OK`` or ``STATUS_FAILED`` (a failed lane is left
@@ -300,7 +332,12 @@ def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.n
     B = fol.shape[2]
     status = np.zeros(B, dtype=np.int8)
     substeps = np.zeros(B, dtype=np.int64)
-    _integrate(fol, leader_pos, leader_vel, float(dt), h, *args, max_substeps, status, substeps)
+    if threads > 1 and B > _BLOCK:
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        _integrate_threads(fol, leader_pos, leader_vel, float(dt), h, *args, max_substeps, status, substeps,
+                           4 * threads)
+    else:
+        _integrate(fol, leader_pos, leader_vel, float(dt), h, *args, max_substeps, status, substeps)
     return status, substeps
 
 

@@ -50,7 +50,8 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
 
 
 def confinement_probability(scenario: Scenario, policy, radius: float, samples: int = 1000, seed: int = 0,
-                            batch_size: int = 4096, on_step: Callable[[int], None] | None = None) -> RoaResult:
+                            batch_size: int = 4096, on_step: Callable[[int], None] | None = None,
+                            num_threads: int = 1) -> RoaResult:
     """Estimate P(R-confined over the horizon) for draws from the 4-ball of ``radius``.
 
     ``policy`` has SB3's ``predict(obs, state, episode_start, deterministic)``; all draws step in
@@ -65,7 +66,7 @@ def confinement_probability(scenario: Scenario, policy, radius: float, samples: 
     successes = 0
     for start in range(0, samples, batch_size):
         n = min(batch_size, samples - start)
-        engine = BatchEngine(scenario, n)
+        engine = BatchEngine(scenario, n, num_threads=num_threads)
         for lane in range(n):
             followers, leader = engine.initial_state(rng, {"init_radius": radius})
             engine.reset_lane(lane, followers, leader)
@@ -117,7 +118,7 @@ def r50(radii: Sequence[float], fractions: Sequence[float]) -> float | None:
 
 
 def sweep(scenario: Scenario, policy, radii: Sequence[float], samples: int = 1000, seed: int = 0,
-          batch_size: int = 4096, progress: bool = False) -> list[RoaResult]:
+          batch_size: int = 4096, progress: bool = False, num_threads: int = 1) -> list[RoaResult]:
     """:func:`confinement_probability` at each radius (same seed: common random numbers)."""
     bar = None
     if progress:
@@ -131,7 +132,7 @@ def sweep(scenario: Scenario, policy, radii: Sequence[float], samples: int = 100
     out = []
     for radius in radii:
         out.append(confinement_probability(scenario, policy, radius, samples, seed, batch_size,
-                                           on_step=None if bar is None else bar.update))
+                                           on_step=None if bar is None else bar.update, num_threads=num_threads))
     if bar is not None:
         bar.close()
     return out

@@ -36,13 +36,14 @@ _REASON_NAMES = np.array([REASONS[i] or "" for i in sorted(REASONS)])
 
 class ConfineVectorEnv(VectorEnv):
     """Native vector version of :class:`~confine_env.env.ConfineEnv` (same arguments, plus
-    ``num_envs`` and ``autoreset_mode``). See the module docstring."""
+    ``num_envs``, ``autoreset_mode`` and ``num_threads``: integrate the batch on this many threads,
+    opt-in, bit-identical to one thread). See the module docstring."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, num_envs: int = 1, scenario="case1", observation_encoding: str = "plain",
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
-                 **overrides: Any):
+                 num_threads: int = 1, **overrides: Any):
         if render_mode is not None:
             raise ValueError(f"render_mode must be None for the vector env (render a ConfineEnv), got {render_mode!r}")
         mode = AutoresetMode(autoreset_mode) if isinstance(autoreset_mode, str) else autoreset_mode
@@ -51,7 +52,7 @@ class ConfineVectorEnv(VectorEnv):
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.autoreset_mode = mode
         self.scenario = make_scenario(scenario, **overrides)
-        self.engine = BatchEngine(self.scenario, num_envs, observation_encoding)
+        self.engine = BatchEngine(self.scenario, num_envs, observation_encoding, num_threads)
         self.num_envs = self.engine.num_envs
         self.render_mode = None
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)

@@ -171,3 +171,19 @@ def test_orbit_radius_keeps_chord_outside_R():
     sc = env.unwrapped.scenario
     assert math.isclose(sc.orbit_radius * math.cos(sc.omega * sc.dt / 2), sc.physics.R, rel_tol=1e-8)
     assert sc.orbit_radius * math.cos(sc.omega * sc.dt / 2) >= sc.physics.R
+
+
+def test_threads_are_bit_identical_to_one_thread():
+    rng = np.random.default_rng(7)
+    B = 1000
+    fol = np.ascontiguousarray(rng.uniform(-0.4, 0.4, (4, 3, B)))
+    lead = np.ascontiguousarray(rng.uniform(0.8, 1.2, (2, B)))
+    vel = np.ascontiguousarray(rng.uniform(-15, 15, (2, B)))
+    args = kernels.kernel_args(Physics(), 3, 1e-10, 1e-10)
+    one, h1 = fol.copy(), np.full(B, 0.02)
+    two, h2 = fol.copy(), np.full(B, 0.02)
+    s1, n1 = kernels.integrate_interval(one, lead, vel, 0.02, h1, args)
+    s2, n2 = kernels.integrate_interval(two, lead, vel, 0.02, h2, args, threads=2)
+    np.testing.assert_array_equal(one, two)
+    np.testing.assert_array_equal(h1, h2)
+    np.testing.assert_array_equal(n1, n2)

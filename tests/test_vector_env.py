@@ -104,3 +104,15 @@ def test_no_warnings_from_the_vector_api():
         v.step(v.action_space.sample())
         v.close()
     assert [str(w.message) for w in caught] == []
+
+
+def test_threaded_vector_env_matches_one_thread():
+    a = ConfineVectorEnv(num_envs=300)
+    b = ConfineVectorEnv(num_envs=300, num_threads=2)
+    a.reset(seed=1)
+    b.reset(seed=1)
+    actions = np.random.default_rng(0).uniform(-1, 1, (20, 300, 2))
+    for act in actions:
+        ra, rb = a.step(act), b.step(act)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        np.testing.assert_array_equal(ra[1], rb[1])
