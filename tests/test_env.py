@@ -243,12 +243,18 @@ def test_terminate_on_violation():
         ConfineEnv(terminate_on_violation="yes")
 
 
-def test_observation_table_in_the_docstring_matches_the_space():
-    """The spec's Observation Space table gives every entry's bounds; check them for N = 3."""
+@pytest.mark.parametrize("source", ["docstring", "readme"])
+def test_observation_table_matches_the_space(source):
+    """The spec's Observation Space table (and its README copy) gives every entry's bounds; check them for N = 3."""
     import re
+    from pathlib import Path
 
+    text = ConfineEnv.__doc__
+    if source == "readme":
+        readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+        text = readme.split("<!-- observation-table:begin -->")[1].split("<!-- observation-table:end -->")[0]
     space = ConfineEnv().observation_space
-    rows = re.findall(r"^\s*\| ([0-9i +,]+) \| [^|]+ \| (-?[0-9.]+) \| (-?[0-9.]+) \|$", ConfineEnv.__doc__, re.M)
+    rows = re.findall(r"^\s*\| ([0-9i +,]+) \| [^|]+ \| (-?[0-9.]+) \| (-?[0-9.]+) \|$", text, re.M)
     covered = set()
     for num, lo, hi in rows:
         for expr in num.split(","):
