@@ -263,3 +263,13 @@ def test_observation_table_matches_the_space(source):
                 assert space.low[idx] == float(lo) and space.high[idx] == float(hi), (expr, idx)
                 covered.add(idx)
     assert covered == set(range(space.shape[0]))
+
+
+def test_human_render_mode_runs_with_a_dummy_display(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    env = gym.make(ENV_ID, render_mode="human", horizon=0.1)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.zeros(2))
+    assert env.unwrapped._renderer.window is not None
+    env.close()
