@@ -34,7 +34,7 @@ def measure(tol: float, seed: int = 1) -> dict:
     substeps = steps = 0
     for k in range(sc.max_steps):
         action = leader.action(k)
-        leader0 = u.engine.leader[:, 0].copy()
+        leader0 = u.engine.leader[:, 0, 0].copy()
         start = u.engine.fol[:, :, 0].T.copy()
         velocity = action * sc.leader_max_speed
         restarted = reference_interval(start, leader0, velocity, sc.dt, ph.A, ph.k, ph.alpha)

@@ -38,6 +38,7 @@ class StepResult:
     cost: np.ndarray
     reason: np.ndarray
     leader_distance: np.ndarray
+    leader_cost: np.ndarray  # (M, B): each leader's keep-out cost
 
 
 def sample_followers(rng: np.random.Generator, n: int, radius: float, center: np.ndarray) -> np.ndarray:
@@ -68,8 +69,9 @@ class BatchEngine:
         self.obs_size = observation_size(n)
         self.kernel_args = kernels.kernel_args(scenario.physics, n, scenario.rtol, scenario.atol)
         self.fol = np.zeros((4, n, b))
-        self.leader = np.zeros((2, b))
-        self.leader_vel = np.zeros((2, b))
+        self.n_leaders = m = scenario.n_leaders
+        self.leader = np.zeros((2, m, b))  # (x, y) of each leader j in each lane
+        self.leader_vel = np.zeros((2, m, b))
         self.t = np.zeros(b)
         self.steps = np.zeros(b, dtype=np.int64)
         self.h = np.full(b, scenario.dt)
@@ -124,7 +126,9 @@ class BatchEngine:
 
     # ------------------------------------------------------------------ reset
     def initial_state(self, rng: np.random.Generator, options: dict | None) -> tuple[np.ndarray, np.ndarray]:
-        """Draw (or take from ``options``) one episode's ``(N, 4)`` followers and ``(2,)`` leader."""
+        """Draw (or take from ``options``) one episode's ``(N, 4)`` followers and its leaders,
+        ``(2,)`` for one and ``(M, 2)`` for several (leader j at phase ``leader_start_phase + 2 pi
+        j / M`` on the orbit)."""
         sc = self.scenario
         options = {} if options is None else dict(options)
         unknown = set(options) - set(_OPTION_KEYS)
@@ -137,29 +141,33 @@ class BatchEngine:
         phase = sc.leader_start_phase
         if phase is None:
             phase = rng.uniform(0.0, 2.0 * math.pi)
-        leader = center + sc.orbit_radius * np.array([math.cos(phase), math.sin(phase)])
+        phases = phase + 2.0 * math.pi * np.arange(self.n_leaders) / self.n_leaders
+        leader = center + sc.orbit_radius * np.stack([np.cos(phases), np.sin(phases)], axis=1)
         if options.get("followers") is not None:
             followers = _as_finite(options["followers"], (self.n_followers, 4), "options['followers']").copy()
         if options.get("leader") is not None:
-            leader = _as_finite(options["leader"], (2,), "options['leader']").copy()
-        if np.any(np.hypot(*(followers[:, 0:2] - leader).T) <= 0.0):
-            raise ValueError("options: a follower may not start exactly on the leader")
-        return followers, leader
+            shape = (2,) if self.n_leaders == 1 else (self.n_leaders, 2)
+            leader = _as_finite(options["leader"], shape, "options['leader']").reshape(self.n_leaders, 2).copy()
+        gaps = followers[:, None, 0:2] - leader[None, :, :]
+        if np.any(np.hypot(gaps[..., 0], gaps[..., 1]) <= 0.0):
+            raise ValueError("options: a follower may not start exactly on a leader")
+        return followers, (leader[0] if self.n_leaders == 1 else leader)
 
     def reset_lane(self, lane: int, followers: np.ndarray, leader: np.ndarray) -> None:
+        leader = np.asarray(leader, dtype=float).reshape(self.n_leaders, 2)
         self.fol[:, :, lane] = followers.T
-        self.leader[:, lane] = leader
+        self.leader[:, :, lane] = leader.T
         if self.robot is not None:  # heading away from the leader, PI integrator empty
-            away = followers[:, 0:2] - leader
+            away = followers[:, 0:2] - leader[0]
             self.robot[0:4, :, lane] = followers.T
             self.robot[4, :, lane] = np.arctan2(away[:, 1], away[:, 0])
             self.robot[5, :, lane] = 0.0
-            self.robot_held[:, lane] = leader
+            self.robot_held[:, lane] = leader[0]
             self.robot_next_sample[lane] = 0.0
             from confine_env.unicycle import robot_velocity
 
             self.fol[2:4, :, lane] = robot_velocity(self.robot[:, :, lane : lane + 1], self._robot_args)[:, :, 0]
-        self.leader_vel[:, lane] = 0.0
+        self.leader_vel[:, :, lane] = 0.0
         self.t[lane] = 0.0
         self.steps[lane] = 0
         self.h[lane] = self.scenario.dt
@@ -169,7 +177,8 @@ class BatchEngine:
         self.target_vel[:, lane] = vel[:, 0]
         R = self.scenario.physics.R
         d = np.hypot(*(followers[:, 0:2] - pos[:, 0]).T)
-        self.confined[lane] = bool(np.all(d < R) and np.hypot(*(leader - pos[:, 0])) >= R)
+        keep_out = np.hypot(*(leader - pos[:, 0]).T)
+        self.confined[lane] = bool(np.all(d < R) and np.all(keep_out >= R))
 
     # ------------------------------------------------------------------- step
     def step(self, action: np.ndarray) -> StepResult:
@@ -177,11 +186,13 @@ class BatchEngine:
         components are clipped to [-1, 1] (the nearest admissible action)."""
         sc = self.scenario
         b = self.num_envs
-        vel = np.empty((2, b))
+        vel = np.empty((2, self.n_leaders, b))
         base = self._no_base if self._base_actions is None else self._base_actions
-        _leader_velocity(action, base, self.steps, sc.residual_scale, sc.leader_max_speed, vel)
+        _leader_velocity(np.asarray(action).reshape(b, self.n_leaders, 2), base, self.steps, sc.residual_scale,
+                         sc.leader_max_speed, vel)
         res = StepResult(np.empty((b, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
-                         np.empty(b, dtype=bool), np.empty(b), np.empty(b, dtype=np.int8), np.empty(b))
+                         np.empty(b, dtype=bool), np.empty(b), np.empty(b, dtype=np.int8), np.empty(b),
+                         np.empty((self.n_leaders, b)))
         if self._series is None:  # a Python trajectory: evaluate it at the step's end first
             theta = (self.t + sc.dt) / sc.T
             pre_pos, pre_vel = sc.trajectory.position(theta), sc.trajectory.derivative(theta)
@@ -197,7 +208,8 @@ class BatchEngine:
             from confine_env.unicycle import integrate_robots, robot_velocity
 
             before = (self.robot.copy(), self.robot_held.copy(), self.robot_next_sample.copy())
-            integrate_robots(self.robot, self.leader, vel, self.t, sc.dt, self.robot_held,
+            integrate_robots(self.robot, np.ascontiguousarray(self.leader[:, 0]), np.ascontiguousarray(vel[:, 0]),
+                             self.t, sc.dt, self.robot_held,
                              self.robot_next_sample, self._robot_args)
             bad = ~np.all(np.isfinite(self.robot), axis=(0, 1))
             if bad.any():  # fixed-step RK4 overflowed: keep the lane's state, end its episode
@@ -211,12 +223,13 @@ class BatchEngine:
                  self.h, self.confined, self.target_pos, self.target_vel, self.substeps,
                  sc.dt, self._max_steps, self.kernel_args, self._series is not None, series, sc.T,
                  pre_pos, pre_vel, self._reward_args, self._obs_args,
-                 res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason, res.leader_distance)
+                 res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason, res.leader_distance,
+                 res.leader_cost)
         return res
 
     def observe(self) -> np.ndarray:
         out = np.empty((self.num_envs, self.obs_size), dtype=np.float32)
-        encode_into(self.fol, self.leader, self.leader_vel, self.target_pos, self.target_vel,
+        encode_into(self.fol, self.leader[:, 0], self.leader_vel[:, 0], self.target_pos, self.target_vel,
                     *self._obs_args, out)
         return out
 
@@ -224,12 +237,17 @@ class BatchEngine:
                   leader_distance: float | None = None) -> dict:
         """The ``info`` dict of one lane: raw physical state and the Definition's status."""
         if leader_distance is None:
-            leader_distance = float(np.hypot(*(self.leader[:, lane] - self.target_pos[:, lane])))
+            gaps = self.leader[:, :, lane] - self.target_pos[:, lane : lane + 1]
+            leader_distance = float(np.min(np.hypot(gaps[0], gaps[1])))
+        leader = self.leader[:, :, lane].T.copy()  # (M, 2); (2,) for one leader
+        leader_vel = self.leader_vel[:, :, lane].T.copy()
+        if self.n_leaders == 1:
+            leader, leader_vel = leader[0], leader_vel[0]
         return {
             "t": float(self.t[lane]),
             "followers": self.fol[:, :, lane].T.copy(),
-            "leader": self.leader[:, lane].copy(),
-            "leader_velocity": self.leader_vel[:, lane].copy(),
+            "leader": leader,
+            "leader_velocity": leader_vel,
             "target": self.target_pos[:, lane].copy(),
             "confined": bool(self.confined[lane]),
             "cost": float(cost),
@@ -241,28 +259,31 @@ class BatchEngine:
 
 @numba.njit(cache=True, nogil=True)
 def _leader_velocity(action, base, steps, residual_scale, vmax, vel):
-    """Applied leader velocities ``(2, B)``: actions clipped to [-1, 1] (the nearest admissible
-    action) and, in residual mode (``base`` non-empty), added to the open-loop action of each
-    lane's step and clipped again; then scaled by ``leader_max_speed``."""
+    """Applied leader velocities ``(2, M, B)`` from actions ``(B, M, 2)``: clipped to [-1, 1] (the
+    nearest admissible action) and, in residual mode (``base`` non-empty, one leader), added to the
+    open-loop action of each lane's step and clipped again; then scaled by ``leader_max_speed``."""
     last = base.shape[0] - 1
     for b in range(action.shape[0]):
-        for c in range(2):
-            a = min(1.0, max(-1.0, action[b, c]))
-            if last >= 0:
-                a = min(1.0, max(-1.0, base[min(steps[b], last), c] + residual_scale * a))
-            vel[c, b] = a * vmax
+        for j in range(action.shape[1]):
+            for c in range(2):
+                a = min(1.0, max(-1.0, action[b, j, c]))
+                if last >= 0:
+                    a = min(1.0, max(-1.0, base[min(steps[b], last), c] + residual_scale * a))
+                vel[c, j, b] = a * vmax
 
 
 @numba.njit(cache=True, nogil=True)
 def _advance(integrate, status, fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, target_vel, substeps,
              dt, max_steps, kargs, use_series, series, T, pre_pos, pre_vel, reward_args, obs_args,
-             obs, reward, cost, terminated, truncated, reason, leader_distance):
+             obs, reward, cost, terminated, truncated, reason, leader_distance, leader_cost):
     """One control step for every lane: physics, then target, outcome and observation, fused."""
     B = fol.shape[2]
-    rel0 = np.empty((2, B))
-    for b in range(B):
-        rel0[0, b] = leader[0, b] - target_pos[0, b]
-        rel0[1, b] = leader[1, b] - target_pos[1, b]
+    M = leader.shape[1]
+    rel0 = np.empty((2, M, B))
+    for j in range(M):
+        for b in range(B):
+            rel0[0, j, b] = leader[0, j, b] - target_pos[0, b]
+            rel0[1, j, b] = leader[1, j, b] - target_pos[1, b]
     if integrate:  # point-mass followers (eq:MainSys); a unicycle was integrated by the caller
         kernels.integrate_into(fol, leader, vel, dt, h, kargs, status, substeps)
     theta = np.empty(B)
@@ -270,10 +291,10 @@ def _advance(integrate, status, fol, leader, leader_vel, vel, t, steps, h, confi
         ok = status[b] == kernels.STATUS_OK
         if ok:
             t[b] += dt
-            leader[0, b] += vel[0, b] * dt
-            leader[1, b] += vel[1, b] * dt
-            leader_vel[0, b] = vel[0, b]
-            leader_vel[1, b] = vel[1, b]
+            for j in range(M):
+                for c in range(2):
+                    leader[c, j, b] += vel[c, j, b] * dt
+                    leader_vel[c, j, b] = vel[c, j, b]
         steps[b] += 1
         theta[b] = t[b] / T
     if use_series:
@@ -290,7 +311,8 @@ def _advance(integrate, status, fol, leader, leader_vel, vel, t, steps, h, confi
                 target_vel[c, b] = tv[c, b] / T
     escaped = np.empty(B, dtype=np.bool_)
     rewards.step_outcome(fol, rel0, leader, target_pos, reward_args[0], reward_args[1], reward_args[2],
-                         reward_args[3], reward_args[4], reward, cost, confined, escaped, leader_distance)
+                         reward_args[3], reward_args[4], reward, cost, confined, escaped, leader_distance,
+                         leader_cost)
     for b in range(B):
         if status[b] != kernels.STATUS_OK:
             reason[b] = REASON_INTEGRATION
@@ -302,8 +324,8 @@ def _advance(integrate, status, fol, leader, leader_vel, vel, t, steps, h, confi
             reason[b] = REASON_NONE
         terminated[b] = reason[b] != REASON_NONE
         truncated[b] = steps[b] >= max_steps
-    encode_into(fol, leader, leader_vel, target_pos, target_vel, obs_args[0], obs_args[1], obs_args[2],
-                obs_args[3], obs)
+    encode_into(fol, leader[:, 0], leader_vel[:, 0], target_pos, target_vel, obs_args[0], obs_args[1],
+                obs_args[2], obs_args[3], obs)
 
 
 def _as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:

@@ -113,6 +113,9 @@ class ConfineEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.scenario = make_scenario(scenario, **overrides)
+        if self.scenario.n_leaders != 1:
+            raise ValueError(f"n_leaders must be 1 for ConfineEnv (use confine_env.multi_leader_v0), "
+                             f"got {self.scenario.n_leaders}")
         self.render_mode = render_mode
         self.engine = BatchEngine(self.scenario, 1, observation_encoding)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)

@@ -90,18 +90,28 @@ def _inv_pow(r2, mode, n, alpha):
 
 @_jit
 def _rhs(y, lx, ly, out, nb, A, k, mode, n, alpha, lap, cp, cv, coupled):
-    """``out = f(y)`` for lanes ``< nb``: eq:MainSys, plus the Remark's consensus term."""
+    """``out = f(y)`` for lanes ``< nb``: eq:MainSys with the repulsions of every leader summed
+    (``lx, ly`` are ``(M, lanes)``), plus the Remark's consensus term."""
     N = y.shape[1]
     for i in range(N):
         for b in range(nb):
-            dx = y[0, i, b] - lx[b]
-            dy = y[1, i, b] - ly[b]
+            dx = y[0, i, b] - lx[0, b]
+            dy = y[1, i, b] - ly[0, b]
             r2 = max(dx * dx + dy * dy, _R2_FLOOR)
             g = A * _inv_pow(r2, mode, n, alpha)
             out[0, i, b] = y[2, i, b]
             out[1, i, b] = y[3, i, b]
             out[2, i, b] = g * dx - k * y[2, i, b]
             out[3, i, b] = g * dy - k * y[3, i, b]
+    for j in range(1, lx.shape[0]):  # further leaders (the multi-leader env)
+        for i in range(N):
+            for b in range(nb):
+                dx = y[0, i, b] - lx[j, b]
+                dy = y[1, i, b] - ly[j, b]
+                r2 = max(dx * dx + dy * dy, _R2_FLOOR)
+                g = A * _inv_pow(r2, mode, n, alpha)
+                out[2, i, b] += g * dx
+                out[3, i, b] += g * dy
     if coupled:
         for i in range(N):
             for j in range(N):
@@ -158,10 +168,11 @@ def _comb5(o, y, h, nb, a0, k0, a1, k1, a2, k2, a3, k3, a4, k4):
 
 @numba.njit(inline="always")
 def _stage_leader(lx, ly, lpos, lvel, start, tau, hs, c, nb):
-    for b in range(nb):
-        ts = tau[b] + c * hs[b]
-        lx[b] = lpos[0, start + b] + lvel[0, start + b] * ts
-        ly[b] = lpos[1, start + b] + lvel[1, start + b] * ts
+    for j in range(lpos.shape[1]):
+        for b in range(nb):
+            ts = tau[b] + c * hs[b]
+            lx[j, b] = lpos[0, j, start + b] + lvel[0, j, start + b] * ts
+            ly[j, b] = lpos[1, j, start + b] + lvel[1, j, start + b] * ts
 
 
 @numba.njit(inline="always")
@@ -203,8 +214,8 @@ def _integrate_blocks(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv,
     k0, k1, k2, k3, k4, k5, k6 = K[0], K[1], K[2], K[3], K[4], K[5], K[6]
     y = np.empty((4, N, block))
     ys = np.empty((4, N, block))
-    lx = np.empty(block)
-    ly = np.empty(block)
+    lx = np.empty((lpos.shape[1], block))
+    ly = np.empty((lpos.shape[1], block))
     tau = np.empty(block)
     hs = np.empty(block)
     hl = np.empty(block)
@@ -316,8 +327,8 @@ def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.n
 
     Args:
         fol: ``(4, N, B)`` follower states ``(x, y, v_x, v_y)``, C-contiguous float64; updated.
-        leader_pos: ``(2, B)`` leader positions at the interval's start.
-        leader_vel: ``(2, B)`` leader velocities held over the interval.
+        leader_pos: ``(2, B)`` (one leader) or ``(2, M, B)`` leader positions at the interval's start.
+        leader_vel: the leader velocities held over the interval, shaped like ``leader_pos``.
         dt: interval length.
         h: ``(B,)`` suggested substep per lane; updated.
         args: from :func:`kernel_args`.
@@ -330,6 +341,9 @@ def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.n
         at its start-of-interval state), and the number of substeps taken.
     """
     B = fol.shape[2]
+    if leader_pos.ndim == 2:  # one leader
+        leader_pos, leader_vel = leader_pos[:, None, :], leader_vel[:, None, :]
+    leader_pos, leader_vel = np.ascontiguousarray(leader_pos), np.ascontiguousarray(leader_vel)
     status = np.zeros(B, dtype=np.int8)
     substeps = np.zeros(B, dtype=np.int64)
     if threads > 1 and B > _BLOCK:
@@ -353,12 +367,16 @@ def kernel_args(physics, n_followers: int, rtol: float, atol: float) -> tuple:
 @_jit
 def _derivative(y, lpos, out, A, k, mode, n, alpha, lap, cp, cv, coupled):
     B = y.shape[2]
-    _rhs(y, lpos[0], lpos[1], out, B, A, k, mode, n, alpha, lap, cp, cv, coupled)
+    _rhs(y, lpos[0], lpos[1], out, B, A, k, mode, n, alpha, lap, cp, cv, coupled)  # lpos: (2, M, B)
 
 
 def follower_derivative(fol: np.ndarray, leader_pos: np.ndarray, args: tuple) -> np.ndarray:
-    """``d fol / dt`` of eq:MainSys for ``fol`` ``(4, N, B)`` and leader positions ``(2, B)``."""
+    """``d fol / dt`` of eq:MainSys for ``fol`` ``(4, N, B)`` and leader positions ``(2, B)`` or
+    ``(2, M, B)``."""
     fol = np.ascontiguousarray(fol, dtype=float)
     out = np.empty_like(fol)
-    _derivative(fol, np.ascontiguousarray(leader_pos, dtype=float), out, *args[:9])
+    lpos = np.asarray(leader_pos, dtype=float)
+    if lpos.ndim == 2:
+        lpos = lpos[:, None, :]
+    _derivative(fol, np.ascontiguousarray(lpos), out, *args[:9])
     return out

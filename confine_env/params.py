@@ -143,6 +143,8 @@ class Scenario:
             open-loop leader in that orbit direction (``omega``, ``leader_start_phase``): the
             policy learns a correction to the paper's controller, within the same speed bound.
         residual_scale: weight of the policy's action in residual mode [-].
+        n_leaders: number of leaders ``M``; every follower feels the sum of their repulsions. The
+            single-agent env needs 1; the PettingZoo env takes more.
         follower_model: ``"point"`` (eq:MainSys, the default) or ``"unicycle"``, the
             differential-drive robot of the experiment (:mod:`confine_env.unicycle`).
         robot_substeps: fixed RK4 substeps per control interval for the unicycle [-].
@@ -177,6 +179,7 @@ class Scenario:
     atol: float = 1e-10
     residual: int | None = None
     residual_scale: float = 1.0
+    n_leaders: int = 1
     follower_model: str = "point"
     robot_substeps: int = 10
     robot_sensing_period: float = 0.0
@@ -222,6 +225,10 @@ class Scenario:
         if self.residual is not None and self.leader_start_phase is None:
             raise ValueError("residual mode needs a fixed leader_start_phase (the open-loop path starts there)")
         check_range("residual_scale", self.residual_scale, 0.0, None)
+        check_range("n_leaders", self.n_leaders, 1, 64, integer=True)
+        object.__setattr__(self, "n_leaders", int(self.n_leaders))
+        if self.n_leaders > 1 and (self.residual is not None or self.follower_model != "point"):
+            raise ValueError("n_leaders > 1 needs residual=None and follower_model='point'")
         if self.follower_model not in ("point", "unicycle"):
             raise ValueError(f"follower_model must be 'point' or 'unicycle', got {self.follower_model!r}")
         check_range("robot_substeps", self.robot_substeps, 1, 100_000, integer=True)

@@ -58,15 +58,18 @@ class Renderer:
         target = target[:, 0]
         pg.draw.circle(s, _DISC, self._px(target), max(1, int(self.R * self.scale)))
         pg.draw.lines(s, _PATH, False, [self._px(p) for p in self.path.T], 1)
-        points = [engine.leader[:, lane]] + [engine.fol[0:2, i, lane] for i in range(engine.n_followers)]
+        m = engine.n_leaders
+        points = [engine.leader[:, j, lane] for j in range(m)] + [engine.fol[0:2, i, lane]
+                                                                 for i in range(engine.n_followers)]
+        colors = [_LEADER] * m + [_FOLLOWER] * engine.n_followers
         if len(self.trails) != len(points):
             self.trails = [deque(maxlen=self.trail_len) for _ in points]
-        for trail, p, color in zip(self.trails, points, [_LEADER] + [_FOLLOWER] * (len(points) - 1)):
+        for trail, p, color in zip(self.trails, points, colors):
             trail.append(self._px(p))
             if len(trail) > 1:
                 pg.draw.lines(s, tuple(int(0.5 * c + 127) for c in color), False, list(trail), 1)
         pg.draw.circle(s, _TARGET, self._px(target), 4)
-        for p, color, r in zip(points, [_LEADER] + [_FOLLOWER] * (len(points) - 1), [6] + [4] * (len(points) - 1)):
+        for p, color, r in zip(points, colors, [6] * m + [4] * engine.n_followers):
             pg.draw.circle(s, color, self._px(p), r)
         if self.mode == "human":
             if self.window is None:

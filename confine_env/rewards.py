@@ -42,12 +42,13 @@ def closest_approach(ax, ay, bx, by):
 
 @_jit
 def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty, escape_factor,
-                 tracking_penalty, reward, cost, confined, escaped, leader_distance):
-    """Per lane: reward, cost, running ``confined`` flag (updated in place), escape, and the
-    leader's closest approach to the target during the step.
+                 tracking_penalty, reward, cost, confined, escaped, leader_distance, leader_cost):
+    """Per lane: reward, cost, running ``confined`` flag (updated in place), escape, the leaders'
+    closest approach to the target during the step and each leader's own keep-out cost.
 
-    ``fol (4, N, B)``, ``rel0 (2, B)`` leader-minus-target at the step's start, ``leader`` and
-    ``target (2, B)`` at its end.
+    ``fol (4, N, B)``, ``rel0 (2, M, B)`` leader-minus-target at the step's start, ``leader
+    (2, M, B)`` and ``target (2, B)`` at its end; ``leader_cost`` is ``(M, B)``. The lane's cost is
+    1 when any leader came within R.
     """
     N = fol.shape[1]
     cap = escape_factor - 1.0
@@ -68,8 +69,12 @@ def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty,
                 outside += min(d / R - 1.0, cap)
             if not (d <= r_escape):  # also catches a NaN distance
                 far = True
-        lead = closest_approach(rel0[0, b], rel0[1, b], leader[0, b] - target[0, b],
-                                leader[1, b] - target[1, b])
+        lead = np.inf
+        for j in range(leader.shape[1]):
+            dj = closest_approach(rel0[0, j, b], rel0[1, j, b], leader[0, j, b] - target[0, b],
+                                  leader[1, j, b] - target[1, b])
+            leader_cost[j, b] = 1.0 if dj < R else 0.0
+            lead = min(lead, dj)
         leader_distance[b] = lead
         c = 1.0 if lead < R else 0.0
         cost[b] = c
@@ -82,17 +87,20 @@ def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.nd
             confined: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Python entry to :func:`step_outcome`, returning fresh arrays (for tools and tests)."""
     b = fol.shape[2]
+    rel0, leader = np.asarray(rel0, float), np.asarray(leader, float)
+    if rel0.ndim == 2:  # one leader
+        rel0, leader = rel0[:, None, :], leader[:, None, :]
     out = {
         "reward": np.empty(b),
         "cost": np.empty(b),
         "confined": np.ones(b, dtype=np.bool_) if confined is None else confined.copy(),
         "escaped": np.empty(b, dtype=np.bool_),
         "leader_distance": np.empty(b),
+        "leader_cost": np.empty((leader.shape[1], b)),
     }
     step_outcome(np.ascontiguousarray(fol, float), np.ascontiguousarray(rel0, float),
                  np.ascontiguousarray(leader, float), np.ascontiguousarray(target, float),
                  scenario.physics.R, scenario.outside_penalty, scenario.keepout_penalty,
                  scenario.escape_factor, scenario.tracking_penalty, out["reward"], out["cost"], out["confined"],
-                 out["escaped"],
-                 out["leader_distance"])
+                 out["escaped"], out["leader_distance"], out["leader_cost"])
     return out

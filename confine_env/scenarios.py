@@ -29,6 +29,7 @@ copy in the README) against the code.
 | rtol | - | - | 1e-10 | 1e-10 | 1e-10 |
 | atol | - | length | 1e-10 | 1e-10 | 1e-10 |
 | residual_scale | - | - | 1 | 1 | 1 |
+| n_leaders | M | - | 1 | 1 | 1 |
 | robot_substeps | - | - | 10 | 10 | 10 |
 | robot_sensing_period | - | time | 0 | 0 | 0.333333 (1/3 s: 3 Hz) |
 | robot_min_speed | - | length/time | 0 | 0 | 2 |

@@ -92,7 +92,8 @@ class ConfineVectorEnv(VectorEnv):
             self.engine.reset_lane(int(lane), followers, leader)
         self._cost[mask] = 0.0
         self._reason[mask] = 0
-        self._leader_distance[mask] = np.hypot(*(self.engine.leader[:, mask] - self.engine.target_pos[:, mask]))
+        gaps = self.engine.leader[:, :, mask] - self.engine.target_pos[:, None, mask]
+        self._leader_distance[mask] = np.min(np.hypot(gaps[0], gaps[1]), axis=0)
 
     # ---------------------------------------------------------------------------------- step
     def step(self, actions):
@@ -128,8 +129,8 @@ class ConfineVectorEnv(VectorEnv):
         values = {
             "t": e.t.copy(),
             "followers": e.fol.transpose(2, 1, 0).copy(),
-            "leader": e.leader.T.copy(),
-            "leader_velocity": e.leader_vel.T.copy(),
+            "leader": (e.leader[:, 0].T if e.n_leaders == 1 else e.leader.transpose(2, 1, 0)).copy(),
+            "leader_velocity": (e.leader_vel[:, 0].T if e.n_leaders == 1 else e.leader_vel.transpose(2, 1, 0)).copy(),
             "target": e.target_pos.T.copy(),
             "confined": e.confined.copy(),
             "cost": np.array(self._cost, dtype=float),

@@ -122,7 +122,7 @@ def test_bad_options_raise(options, match):
 
 def test_follower_on_the_leader_is_rejected():
     env = gym.make(ENV_ID, n_followers=1).unwrapped
-    with pytest.raises(ValueError, match="on the leader"):
+    with pytest.raises(ValueError, match="on a leader"):
         env.reset(options={"followers": [[1.0, 2.0, 0.0, 0.0]], "leader": [1.0, 2.0]})
 
 

@@ -32,7 +32,7 @@ def _run_and_compare(env, actions_fn, n_steps, restart=True, track_closest=False
     obs = None
     for k in range(n_steps):
         action = actions_fn(k, obs)
-        leader0 = u.engine.leader[:, 0].copy()
+        leader0 = u.engine.leader[:, 0, 0].copy()
         velocity = np.clip(action, -1, 1) * sc.leader_max_speed
         if restart:
             ref = u.engine.fol[:, :, 0].T.copy()
