@@ -1,5 +1,5 @@
 """Classical leaders behind SB3's ``predict`` protocol."""
 
-from agents.open_loop import OpenLoopLeader
+from agents.open_loop import OpenLoopLeader, PhasedOpenLoopLeaders
 
-__all__ = ["OpenLoopLeader"]
+__all__ = ["OpenLoopLeader", "PhasedOpenLoopLeaders"]

@@ -36,6 +36,10 @@ def load_policy(spec: str, scenario: Scenario, direction: int = -1, omega: float
                 phase: float | None = None):
     """``open_loop`` | ``zero`` | ``random`` | path to an SB3 ``.zip`` (PPO or SAC)."""
     if spec == "open_loop":
+        if scenario.n_leaders > 1:
+            from agents.open_loop import PhasedOpenLoopLeaders
+
+            return PhasedOpenLoopLeaders(scenario, omega=omega, phase=phase, direction=direction)
         return OpenLoopLeader(scenario, omega=omega, phase=phase, direction=direction)
     if spec == "zero":
         return ZeroLeader()

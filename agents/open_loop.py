@@ -7,7 +7,7 @@ import numpy as np
 from confine_env.open_loop import open_loop_actions, open_loop_path, orbit_radius
 from confine_env.params import Scenario
 
-__all__ = ["OpenLoopLeader"]
+__all__ = ["OpenLoopLeader", "PhasedOpenLoopLeaders"]
 
 
 class OpenLoopLeader:
@@ -66,3 +66,27 @@ class OpenLoopLeader:
             steps[np.asarray(episode_start, dtype=bool).reshape(n)] = 0
         actions = self._actions[np.minimum(steps, len(self._actions) - 1)]
         return (actions if batched else actions[0]), steps + 1
+
+
+class PhasedOpenLoopLeaders:
+    """M open-loop leaders on the same orbit, leader j at phase ``phi + 2 pi j / M`` (the
+    multi-leader baseline). ``predict`` returns actions ``(n_envs, M, 2)`` (or ``(M, 2)``) and
+    :meth:`actions` the dict a PettingZoo env takes."""
+
+    def __init__(self, scenario: Scenario, omega: float | None = None, phase: float | None = None,
+                 direction: int = 1, radius: float | None = None):
+        m = scenario.n_leaders
+        phi = float(scenario.leader_start_phase if phase is None else phase)
+        self.leaders = [OpenLoopLeader(scenario, omega, phi + 2.0 * np.pi * j / m, direction, radius) for j in range(m)]
+
+    @classmethod
+    def from_env(cls, env, direction: int = 1, **kwargs) -> PhasedOpenLoopLeaders:
+        return cls(env.scenario, direction=direction, **kwargs)
+
+    def actions(self, step: int) -> dict[str, np.ndarray]:
+        return {f"leader_{j}": leader.action(step) for j, leader in enumerate(self.leaders)}
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        parts = [leader.predict(observation, state, episode_start) for leader in self.leaders]
+        actions = np.stack([p[0] for p in parts], axis=-2)
+        return actions, parts[0][1]

@@ -40,6 +40,8 @@ def _cmd_roa(args: argparse.Namespace) -> int:
         overrides["leader_max_speed"] = args.leader_max_speed
     if args.n_followers is not None:
         overrides["n_followers"] = args.n_followers
+    if args.n_leaders != 1:
+        overrides["n_leaders"] = args.n_leaders
     if args.graph != "none":
         from confine_env.params import named_graph
         from confine_env.scenarios import make_scenario as _make
@@ -106,6 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--omega", type=float, default=None, help="open-loop orbit frequency (default: the scenario's)")
     a.add_argument("--leader-max-speed", type=float, default=None)
     a.add_argument("--n-followers", type=int, default=None)
+    a.add_argument("--n-leaders", type=int, default=1, help="M open-loop leaders phased 2 pi j / M on one orbit")
     a.add_argument("--graph", default="none", choices=["none", "ring", "complete"],
                    help="consensus coupling among followers (the paper's Remark)")
     a.add_argument("--consensus-gains", type=float, nargs=2, default=[1.0, 1.0], metavar=("POSITION", "VELOCITY"))

@@ -94,7 +94,7 @@ def _run_batch(engine: BatchEngine, policy, on_step) -> int:
             episode_start = episode_start[keep]
         action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         episode_start[:] = False
-        res = engine.step(np.asarray(action, dtype=np.float64).reshape(engine.num_envs, 2))
+        res = engine.step(np.asarray(action, dtype=np.float64).reshape(engine.num_envs, -1))
         obs = res.obs
         alive &= engine.confined & ~res.terminated
         if on_step is not None:

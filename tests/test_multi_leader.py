@@ -1,0 +1,137 @@
+"""The PettingZoo multi-leader env: PettingZoo's API, seed, cycle, render and state tests, with
+zero warnings; pickling; seeding; the kernel's sum over leaders against DOP853."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pettingzoo")
+
+from pettingzoo.test import (  # noqa: E402
+    api_test,
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    render_test,
+    seed_test,
+    state_test,
+)
+
+from confine_env import kernels, multi_leader_v0  # noqa: E402
+from confine_env.params import Physics  # noqa: E402
+
+
+def _no_warnings(fn, *args, **kwargs):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fn(*args, **kwargs)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_parallel_api():
+    _no_warnings(parallel_api_test, multi_leader_v0.parallel_env(n_leaders=3), num_cycles=200)
+
+
+def test_parallel_seed():
+    _no_warnings(parallel_seed_test, lambda: multi_leader_v0.parallel_env(n_leaders=2), num_cycles=50)
+
+
+def test_max_cycles():
+    _no_warnings(max_cycles_test, multi_leader_v0)
+
+
+def test_aec_api_seed_and_render(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    _no_warnings(api_test, multi_leader_v0.env(n_leaders=2), num_cycles=50)
+    _no_warnings(seed_test, lambda: multi_leader_v0.env(n_leaders=2), num_cycles=50)
+    _no_warnings(render_test, lambda render_mode=None: multi_leader_v0.env(render_mode=render_mode))
+
+
+def test_state():
+    _no_warnings(state_test, multi_leader_v0.env(n_leaders=2), multi_leader_v0.parallel_env(n_leaders=2))
+
+
+def test_spaces_are_the_same_objects():
+    env = multi_leader_v0.parallel_env(n_leaders=2)
+    assert env.observation_space("leader_0") is env.observation_space("leader_0")
+    assert env.action_space("leader_1") is env.action_space("leader_1")
+    assert env.state_space is env.state_space
+
+
+def test_pickle_and_bit_identical_seeding():
+    a, b = multi_leader_v0.parallel_env(n_leaders=2), multi_leader_v0.parallel_env(n_leaders=2)
+    oa, _ = a.reset(seed=5)
+    ob, _ = b.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        act = {agent: rng.uniform(-0.3, 0.3, 2) for agent in a.agents}
+        ra, rb = a.step(act), b.step(act)
+        for agent in ra[0]:
+            np.testing.assert_array_equal(ra[0][agent], rb[0][agent])
+    assert a.agents  # still running
+    clone = pickle.loads(pickle.dumps(a))
+    act = {agent: np.array([0.2, -0.1]) for agent in a.agents}
+    np.testing.assert_array_equal(a.step(act)[0]["leader_1"], clone.step(act)[0]["leader_1"])
+
+
+def test_leaders_start_phased_and_share_the_reward():
+    env = multi_leader_v0.parallel_env(n_leaders=4)
+    env.reset(seed=0)
+    rel = env.engine.leader[:, :, 0].T - env.engine.target_pos[:, 0]
+    angles = np.sort(np.mod(np.arctan2(rel[:, 1], rel[:, 0]), 2 * np.pi))
+    np.testing.assert_allclose(np.diff(angles), np.pi / 2, atol=1e-12)
+    _, rewards, _, _, infos = env.step({agent: np.zeros(2) for agent in env.agents})
+    assert len(set(rewards.values())) == 1 and set(infos["leader_0"]) >= {"cost", "confined"}
+
+
+def test_forces_of_several_leaders_add_up():
+    """The kernel's derivative with two leaders is the sum of the one-leader derivatives (less one
+    damping term): the sum over leaders, checked against the one-leader path already tested."""
+    rng = np.random.default_rng(3)
+    fol = np.ascontiguousarray(rng.uniform(-0.3, 0.3, (4, 3, 5)))
+    leaders = np.ascontiguousarray(rng.uniform(0.8, 1.5, (2, 2, 5)))
+    args = kernels.kernel_args(Physics(), 3, 1e-10, 1e-10)
+    both = kernels.follower_derivative(fol, leaders, args)
+    one = kernels.follower_derivative(fol, np.ascontiguousarray(leaders[:, 0]), args)
+    two = kernels.follower_derivative(fol, np.ascontiguousarray(leaders[:, 1]), args)
+    damping = -Physics().k * fol[2:4]
+    np.testing.assert_allclose(both[2:4], one[2:4] + two[2:4] - damping, rtol=1e-12, atol=1e-12)
+
+
+def test_bad_actions_raise():
+    env = multi_leader_v0.parallel_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="leader_0"):
+        env.step({"leader_0": np.array([np.nan, 0.0])})
+    with pytest.raises(ValueError, match="unknown"):
+        env.step({"leader_9": np.zeros(2)})
+
+
+def test_phased_open_loop_leaders_follow_their_paths_and_keep_out():
+    from agents import PhasedOpenLoopLeaders
+
+    env = multi_leader_v0.parallel_env(n_leaders=3, horizon=5.0)
+    leaders = PhasedOpenLoopLeaders.from_env(env, direction=-1)
+    env.reset(seed=0)
+    k = 0
+    while env.agents:
+        _, _, _, _, infos = env.step(leaders.actions(k))
+        k += 1
+        t = k * env.scenario.dt
+        for j, leader in enumerate(leaders.leaders):
+            np.testing.assert_allclose(env.engine.leader[:, j, 0], leader.leader_position(t)[:, 0], atol=1e-9)
+        assert all(info["cost"] == 0.0 for info in infos.values())
+
+
+def test_roa_with_several_leaders_runs():
+    from agents import PhasedOpenLoopLeaders
+    from confine_env import make_scenario
+    from confine_env.roa import confinement_probability
+
+    sc = make_scenario("case1", n_leaders=2, horizon=5.0)
+    res = confinement_probability(sc, PhasedOpenLoopLeaders(sc, direction=-1), 0.05, samples=20)
+    assert 0.0 <= res.fraction <= 1.0
