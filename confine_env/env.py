@@ -10,12 +10,13 @@ from gymnasium import spaces
 
 from confine_env.engine import BatchEngine, check_action
 from confine_env.observations import observation_space
+from confine_env.rendering import RenderingMixin
 from confine_env.scenarios import make_scenario
 
 __all__ = ["ConfineEnv"]
 
 
-class ConfineEnv(gym.Env):
+class ConfineEnv(RenderingMixin, gym.Env):
     """One repulsive leader confines N damped double-integrator followers about a moving target.
 
     ## Description
@@ -144,22 +145,3 @@ class ConfineEnv(gym.Env):
             self.render()
         return res.obs[0], float(res.reward[0]), bool(res.terminated[0]), bool(res.truncated[0]), info
 
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'.")
-            return None
-        if self._renderer is None:
-            from confine_env.rendering import Renderer
-
-            self._renderer = Renderer(self.scenario, self.render_mode, self.metadata["render_fps"])
-        return self._renderer.draw(self.engine, lane=0)
-
-    def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_renderer"] = None  # windows and surfaces do not pickle; they are rebuilt lazily
-        return state

@@ -53,12 +53,13 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from confine_env.engine import BatchEngine, _as_finite
 from confine_env.observations import OBS_CLIP
 from confine_env.params import check_range
+from confine_env.rendering import RenderingMixin
 from confine_env.scenarios import make_scenario
 
 __all__ = ["env", "parallel_env", "raw_env", "MultiLeaderEnv"]
 
 
-class MultiLeaderEnv(ParallelEnv):
+class MultiLeaderEnv(RenderingMixin, ParallelEnv):
     """See the module docstring."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "name": "multi_leader_v0", "is_parallelizable": True,
@@ -173,24 +174,6 @@ class MultiLeaderEnv(ParallelEnv):
             self.render()
         return obs, rewards, terms, truncs, infos
 
-    def render(self):
-        if self.render_mode is None:
-            return None
-        if self._renderer is None:
-            from confine_env.rendering import Renderer
-
-            self._renderer = Renderer(self.scenario, self.render_mode, self.metadata["render_fps"])
-        return self._renderer.draw(self.engine, lane=0)
-
-    def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
 
 
 def parallel_env(**kwargs: Any) -> MultiLeaderEnv:

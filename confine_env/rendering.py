@@ -11,7 +11,7 @@ from collections import deque
 import numpy as np
 from gymnasium.error import DependencyNotInstalled
 
-__all__ = ["Renderer"]
+__all__ = ["Renderer", "RenderingMixin"]
 
 _BG, _PATH, _DISC, _TARGET = (250, 250, 250), (170, 170, 170), (200, 235, 200), (230, 80, 160)
 _LEADER, _FOLLOWER = (40, 90, 220), (200, 40, 40)
@@ -88,3 +88,27 @@ class Renderer:
         if self.window is not None:
             self.pg.display.quit()
             self.window = None
+
+
+class RenderingMixin:
+    """``render``, ``close`` and pickling for an env with ``scenario``, ``engine``, ``render_mode``
+    and ``metadata["render_fps"]``: the renderer is created on first use and never pickled."""
+
+    _renderer = None
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            self._renderer = Renderer(self.scenario, self.render_mode, self.metadata["render_fps"])
+        return self._renderer.draw(self.engine, lane=0)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # windows and surfaces do not pickle; they are rebuilt lazily
+        return state

@@ -56,20 +56,23 @@ class Rollout:
 
 def simulate(scenario: str, direction: int, seed: int = 0, **overrides) -> Rollout:
     """One episode of the open-loop leader with the paper's parameters and initial ball."""
-    env = ConfineEnv(scenario=scenario, **overrides)
+    return _rollout(ConfineEnv(scenario=scenario, **overrides), direction, seed)
+
+
+def _rollout(env: ConfineEnv, direction: int, seed: int | None = None, options: dict | None = None) -> Rollout:
+    """One episode of the open-loop leader in ``env``, recorded at every control instant."""
     leader = OpenLoopLeader.from_env(env, direction=direction)
-    _, info = env.reset(seed=seed)
+    _, info = env.reset(seed=seed, options=options)
     rows = [info]
-    chord = [info["leader_distance"]]
     for k in range(env.scenario.max_steps):
         _, _, terminated, truncated, info = env.step(leader.action(k))
         rows.append(info)
-        chord.append(info["leader_distance"])
         if terminated or truncated:
             break
-    return Rollout(scenario, direction, seed, np.array([r["t"] for r in rows]),
+    return Rollout(env.scenario.name, direction, seed or 0, np.array([r["t"] for r in rows]),
                    np.array([r["followers"] for r in rows]), np.array([r["leader"] for r in rows]),
-                   np.array([r["target"] for r in rows]), np.array(chord), info["termination_reason"])
+                   np.array([r["target"] for r in rows]), np.array([r["leader_distance"] for r in rows]),
+                   info["termination_reason"])
 
 
 def plot(rollout: Rollout, path: str) -> None:
@@ -153,19 +156,8 @@ def simulate_pheeno(direction: int = 1, robot_offset: float = -10.0, **robot_ove
     runs = {}
     for label, model, start in (("holonomic", "point", 0.0), ("robot", "unicycle", robot_offset)):
         env = ConfineEnv(scenario="pheeno", follower_model=model, **(robot_overrides if model == "unicycle" else {}))
-        leader = OpenLoopLeader.from_env(env, direction=direction)
         center = env.scenario.trajectory.position(np.zeros(1))[:, 0]
-        _, info = env.reset(options={"followers": [[center[0] + start, center[1], 0.0, 0.0]]})
-        rows, chord = [info], [info["leader_distance"]]
-        for k in range(env.scenario.max_steps):
-            _, _, terminated, truncated, info = env.step(leader.action(k))
-            rows.append(info)
-            chord.append(info["leader_distance"])
-            if terminated or truncated:
-                break
-        runs[label] = Rollout("pheeno", direction, 0, np.array([r["t"] for r in rows]),
-                              np.array([r["followers"] for r in rows]), np.array([r["leader"] for r in rows]),
-                              np.array([r["target"] for r in rows]), np.array(chord), info["termination_reason"])
+        runs[label] = _rollout(env, direction, options={"followers": [[center[0] + start, center[1], 0.0, 0.0]]})
     return runs
 
 
