@@ -135,3 +135,14 @@ def test_roa_with_several_leaders_runs():
     sc = make_scenario("case1", n_leaders=2, horizon=5.0)
     res = confinement_probability(sc, PhasedOpenLoopLeaders(sc, direction=-1), 0.05, samples=20)
     assert 0.0 <= res.fraction <= 1.0
+
+
+def test_shared_policy_ppo_with_a_seed_is_reproducible():
+    pytest.importorskip("supersuit")
+    torch = pytest.importorskip("torch")
+    from baselines.shared_policy import train_shared
+
+    a = train_shared(n_leaders=2, timesteps=512, seed=3, n_copies=2, horizon=1.0)
+    b = train_shared(n_leaders=2, timesteps=512, seed=3, n_copies=2, horizon=1.0)
+    for key, value in a.policy.state_dict().items():
+        assert torch.equal(value, b.policy.state_dict()[key]), key

@@ -1,0 +1,86 @@
+"""One SB3 policy shared by all leaders of ``multi_leader_v0``, through SuperSuit.
+
+SuperSuit turns the ParallelEnv into a vector env with one slot per (copy, agent) pair, so a
+single PPO policy acts for every leader (their observations are the same function of the state,
+seen from each leader). SuperSuit 3.11's ``concat_vec_envs_v1`` has no ``seed()``, and
+``PPO(seed=...)`` calls it; :class:`SeededVecEnv` gives it SB3's contract (the seed is applied at
+the next ``reset``) instead of dropping seeds.
+
+``python -m baselines.shared_policy --n-leaders 2 --timesteps 200000 --seed 0 --out runs/shared``
+trains and saves ``model.zip``. Requires the ``multiagent`` and ``train`` extras.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import Any
+
+from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
+
+__all__ = ["SeededVecEnv", "make_shared_vec_env", "train_shared"]
+
+
+class SeededVecEnv(SB3VecEnvWrapper):
+    """SuperSuit's SB3 wrapper with SB3's seeding contract: ``seed()`` is kept for the next reset."""
+
+    def __init__(self, venv):
+        super().__init__(venv)
+        self._next_seed: int | None = None
+
+    def seed(self, seed: int | None = None):
+        self._next_seed = seed
+        return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+    def reset(self, seed=None, options=None):
+        seed = self._next_seed if seed is None else seed
+        self._next_seed = None
+        observations, self.reset_infos = self.venv.reset(seed=seed, options=options)
+        return observations
+
+
+def make_shared_vec_env(n_copies: int = 8, **env_kwargs: Any) -> SeededVecEnv:
+    """``n_copies`` multi-leader envs, each leader a slot of one SB3 VecEnv."""
+    import supersuit as ss
+
+    from confine_env import multi_leader_v0
+
+    venv = ss.pettingzoo_env_to_vec_env_v1(multi_leader_v0.parallel_env(**env_kwargs))
+    venv = ss.concat_vec_envs_v1(venv, n_copies, num_cpus=0, base_class="stable_baselines3")
+    return SeededVecEnv(venv.venv)
+
+
+def train_shared(n_leaders: int = 2, timesteps: int = 200_000, seed: int = 0, n_copies: int = 8,
+                 out: str | None = None, **env_kwargs: Any):
+    """PPO with one policy for all leaders; returns the model (saved to ``out/model.zip``)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    torch.set_num_threads(1)
+    venv = VecMonitor(make_shared_vec_env(n_copies, n_leaders=n_leaders, **env_kwargs))
+    model = PPO("MlpPolicy", venv, n_steps=256, batch_size=1024, seed=seed, device="cpu", verbose=0)
+    model.learn(timesteps)
+    if out:
+        os.makedirs(out, exist_ok=True)
+        model.save(os.path.join(out, "model"))
+    return model
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n-leaders", type=int, default=2)
+    p.add_argument("--timesteps", type=int, default=200_000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--copies", type=int, default=8)
+    p.add_argument("--horizon", type=float, default=30.0)
+    p.add_argument("--out", default="runs/shared")
+    args = p.parse_args(argv)
+    train_shared(args.n_leaders, args.timesteps, args.seed, args.copies, args.out, horizon=args.horizon)
+    print(f"model in {args.out}/model.zip")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
