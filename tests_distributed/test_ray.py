@@ -1,0 +1,40 @@
+"""The Ray path (own venv, ``pip install -e ".[multiagent,distributed]"``): one RLlib iteration with
+a checkpoint, and a 2-task sweep, both on a local Ray."""
+
+from __future__ import annotations
+
+import csv
+import os
+
+import pytest
+
+ray = pytest.importorskip("ray")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+    yield
+    ray.shutdown()
+
+
+def test_rllib_one_iteration_and_checkpoint(tmp_path):
+    from baselines.rllib_multi_leader import train
+
+    path = train(iterations=1, out=str(tmp_path), checkpoint_every=1, n_leaders=2, policies="shared",
+                 env_kwargs={"horizon": 1.0}, train_batch_size=200, minibatch_size=100, num_epochs=1)
+    assert os.path.isdir(path) and os.listdir(path)
+
+
+def test_two_task_sweep_writes_both_rows(tmp_path):
+    from baselines.ray_sweep import sweep
+
+    out = str(tmp_path / "sweep.csv")
+    grid = [{"scenario": "case1", "direction": -1, "omega": 10.0, "alpha": 10.0, "n_leaders": m, "radius": 0.05,
+             "samples": 4, "seed": 0} for m in (1, 2)]
+    rows = sweep(grid, out)
+    assert len(rows) == 2
+    with open(out) as f:
+        written = list(csv.DictReader(f))
+    assert sorted(int(r["n_leaders"]) for r in written) == [1, 2]
+    assert sweep(grid, out, resume=True) == []  # finished rows are kept and skipped
