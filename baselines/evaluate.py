@@ -125,15 +125,63 @@ def run_episodes(policy, env_kwargs: dict, episodes: int, seed: int, record: int
             "violation": violation}, paths, sc
 
 
+def run_multi_leader_episodes(spec: str, n_leaders: int, env_kwargs: dict, episodes: int, seed: int) -> dict:
+    """Episodes of ``multi_leader_v0``: ``open_loop:cw|ccw[:OMEGA]`` (phased leaders) or a shared
+    SB3 policy (one ``predict`` on every leader's observation)."""
+    from agents.open_loop import PhasedOpenLoopLeaders
+    from confine_env import multi_leader_v0
+
+    per = {key: np.zeros(episodes) for key in ("return", "mean_err", "max_err", "violation")}
+    per["success"] = np.zeros(episodes, dtype=bool)
+    model = None
+    if not spec.startswith("open_loop"):
+        from agents.sb3 import load_sb3_policy
+
+        model = load_sb3_policy(spec)
+    for e in range(episodes):
+        env = multi_leader_v0.parallel_env(n_leaders=n_leaders, **env_kwargs)
+        obs, _ = env.reset(seed=seed + e)
+        if model is None:
+            direction, kwargs, _ = resolve(spec)
+            leaders = PhasedOpenLoopLeaders(env.scenario, direction=direction, omega=kwargs.get("omega"))
+        sc, k, errs, terminated = env.scenario, 0, [], False
+        while env.agents:
+            if model is None:
+                actions = leaders.actions(k)
+            else:
+                stacked = np.stack([obs[a] for a in env.agents])
+                acts, _ = model.predict(stacked, deterministic=True)
+                actions = dict(zip(env.agents, acts))
+            obs, rewards, terms, truncs, infos = env.step(actions)
+            k += 1
+            d = np.linalg.norm(env.engine.fol[0:2, :, 0].T - env.engine.target_pos[:, 0], axis=1) / sc.physics.R
+            errs.append(d)
+            per["return"][e] += next(iter(rewards.values()))
+            per["violation"][e] += sc.dt * float(max(info["cost"] for info in infos.values()))
+            terminated = any(terms.values())
+        errs = np.array(errs)
+        per["mean_err"][e], per["max_err"][e] = errs.mean(), errs.max()
+        per["success"][e] = bool(env.engine.confined[0]) and not terminated
+    return per
+
+
 def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, seed: int = 10_000,
              init_radius: float | None = None, out: str | None = "results/evaluate", gif: bool = True,
              **overrides) -> list[Metrics]:
     """Evaluate every policy spec on the same seeds; write the table, JSON and plots to ``out``."""
     rows, recorded = [], []
-    base = {"scenario": scenario, **overrides}
-    if init_radius is not None:
-        base["init_radius"] = init_radius
+    n_leaders = int(overrides.pop("n_leaders", 1))
+    base = {"scenario": scenario, **overrides, **({} if init_radius is None else {"init_radius": init_radius})}
     for spec in specs:
+        if n_leaders > 1:  # the multi-leader env: metrics only, no episode plots
+            per = run_multi_leader_episodes(spec, n_leaders, base, episodes, seed)
+            wins = int(per["success"].sum())
+            lo, hi = wilson_interval(wins, episodes)
+            rows.append(Metrics(f"{os.path.basename(spec)} (M={n_leaders})", episodes, wins / episodes, lo, hi,
+                                float(per["mean_err"].mean()), float(per["max_err"].mean()),
+                                float(per["violation"].mean()), float(per["return"].mean()),
+                                float(per["return"].std())))
+            continue
         policy, kwargs, label = resolve(spec)
         per, paths, sc = run_episodes(policy, {**base, **kwargs}, episodes, seed, record=min(3, episodes))
         wins = int(per["success"].sum())
@@ -144,14 +192,17 @@ def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, see
         recorded.append((label, paths, sc))
     if out:
         os.makedirs(out, exist_ok=True)
+        if not recorded:  # multi-leader runs: the table and JSON only
+            recorded = None
         with open(os.path.join(out, "results.json"), "w") as f:
             json.dump({"scenario": scenario, "episodes": episodes, "seed": seed, "init_radius": init_radius,
                        "results": [asdict(r) for r in rows]}, f, indent=2)
         with open(os.path.join(out, "table.md"), "w") as f:
             f.write(format_table(rows) + "\n")
-        plot_episodes(recorded, os.path.join(out, "episodes.png"))
-        if gif:
-            write_gif(recorded[-1], os.path.join(out, "episode.gif"))
+        if recorded:
+            plot_episodes(recorded, os.path.join(out, "episodes.png"))
+            if gif:
+                write_gif(recorded[-1], os.path.join(out, "episode.gif"))
     return rows
 
 
@@ -246,13 +297,19 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     p.add_argument("--init-radius", type=float, default=None, help="initial 4-ball radius (default: the scenario's)")
     p.add_argument("--out", default="results/evaluate")
     p.add_argument("--no-gif", action="store_true")
+    p.add_argument("--n-leaders", type=int, default=1, help="evaluate on multi_leader_v0 with M leaders")
+    p.add_argument("--horizon", type=float, default=None)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    rows = evaluate(args.policies or default_policies(), args.scenario, args.episodes, args.seed,
-                    args.init_radius, args.out, gif=not args.no_gif)
+    extra = {"n_leaders": args.n_leaders} if args.n_leaders > 1 else {}
+    if args.horizon is not None:
+        extra["horizon"] = args.horizon
+    specs = args.policies or (default_policies() if args.n_leaders == 1 else ["open_loop:cw"])
+    rows = evaluate(specs, args.scenario, args.episodes, args.seed, args.init_radius, args.out,
+                    gif=not args.no_gif, **extra)
     print(format_table(rows))
     print(f"\n{args.episodes} episodes per policy, env seeds {args.seed}..{args.seed + args.episodes - 1}; "
           f"results in {args.out}/")

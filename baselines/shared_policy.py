@@ -75,9 +75,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--copies", type=int, default=8)
     p.add_argument("--horizon", type=float, default=30.0)
+    p.add_argument("--init-radius", type=float, default=0.25)
     p.add_argument("--out", default="runs/shared")
     args = p.parse_args(argv)
-    train_shared(args.n_leaders, args.timesteps, args.seed, args.copies, args.out, horizon=args.horizon)
+    # the single-leader recipe: short episodes that end at the first violation, a small tracking term
+    train_shared(args.n_leaders, args.timesteps, args.seed, args.copies, args.out, horizon=args.horizon,
+                 init_radius=args.init_radius, terminate_on_violation=True, tracking_penalty=0.5)
     print(f"model in {args.out}/model.zip")
     return 0
 

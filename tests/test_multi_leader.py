@@ -146,3 +146,12 @@ def test_shared_policy_ppo_with_a_seed_is_reproducible():
     b = train_shared(n_leaders=2, timesteps=512, seed=3, n_copies=2, horizon=1.0)
     for key, value in a.policy.state_dict().items():
         assert torch.equal(value, b.policy.state_dict()[key]), key
+
+
+def test_evaluate_compares_on_the_multi_leader_env(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from baselines.evaluate import evaluate
+
+    rows = evaluate(["open_loop:cw", "open_loop:ccw"], episodes=2, out=str(tmp_path), n_leaders=2, horizon=1.0)
+    assert [r.policy for r in rows] == ["open_loop:cw (M=2)", "open_loop:ccw (M=2)"]
+    assert (tmp_path / "table.md").exists() and (tmp_path / "results.json").exists()
