@@ -138,6 +138,7 @@ def run_multi_leader_episodes(spec: str, n_leaders: int, env_kwargs: dict, episo
         from agents.sb3 import load_sb3_policy
 
         model = load_sb3_policy(spec)
+        env_kwargs = {**env_kwargs, **model_env_kwargs(spec)}  # e.g. the residual mode it was trained in
     for e in range(episodes):
         env = multi_leader_v0.parallel_env(n_leaders=n_leaders, **env_kwargs)
         obs, _ = env.reset(seed=seed + e)

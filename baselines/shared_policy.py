@@ -76,11 +76,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--copies", type=int, default=8)
     p.add_argument("--horizon", type=float, default=30.0)
     p.add_argument("--init-radius", type=float, default=0.25)
+    p.add_argument("--residual", type=int, default=-1, choices=[-1, 1, 0],
+                   help="correct the phased open-loop leaders (orbit direction), or 0 for a plain policy")
     p.add_argument("--out", default="runs/shared")
     args = p.parse_args(argv)
     # the single-leader recipe: short episodes that end at the first violation, a small tracking term
+    residual = {"residual": args.residual, "residual_scale": 0.5} if args.residual else {}
     train_shared(args.n_leaders, args.timesteps, args.seed, args.copies, args.out, horizon=args.horizon,
-                 init_radius=args.init_radius, terminate_on_violation=True, tracking_penalty=0.5)
+                 init_radius=args.init_radius, terminate_on_violation=True, tracking_penalty=0.5, **residual)
+    if residual:  # evaluation reads the env options a model was trained with from this file
+        import yaml
+
+        with open(os.path.join(args.out, "model.config.yml"), "w") as f:
+            yaml.safe_dump({"hyperparams": {"env_kwargs": residual}}, f)
     print(f"model in {args.out}/model.zip")
     return 0
 

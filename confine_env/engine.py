@@ -95,12 +95,15 @@ class BatchEngine:
             self.robot_held = np.zeros((2, b))  # the leader position the robot last received
             self.robot_next_sample = np.zeros(b)
         self._base_actions = None
-        self._no_base = np.zeros((0, 2))
+        self._no_base = np.zeros((0, scenario.n_leaders, 2))
         self._max_steps = scenario.max_steps
         if scenario.residual is not None:
             from confine_env.open_loop import open_loop_actions
 
-            self._base_actions = open_loop_actions(scenario, direction=scenario.residual)
+            # the phased open-loop leaders (leader j at phase phi + 2 pi j / M): (steps, M, 2)
+            phases = scenario.leader_start_phase + 2.0 * math.pi * np.arange(self.n_leaders) / self.n_leaders
+            self._base_actions = np.stack([open_loop_actions(scenario, phase=float(p), direction=scenario.residual)
+                                           for p in phases], axis=1)
 
     def take(self, lanes: np.ndarray) -> BatchEngine:
         """A new engine holding only ``lanes`` (same scenario), their states copied."""
@@ -260,15 +263,15 @@ class BatchEngine:
 @numba.njit(cache=True, nogil=True)
 def _leader_velocity(action, base, steps, residual_scale, vmax, vel):
     """Applied leader velocities ``(2, M, B)`` from actions ``(B, M, 2)``: clipped to [-1, 1] (the
-    nearest admissible action) and, in residual mode (``base`` non-empty, one leader), added to the
-    open-loop action of each lane's step and clipped again; then scaled by ``leader_max_speed``."""
+    nearest admissible action) and, in residual mode (``base`` ``(steps, M, 2)`` non-empty), added
+    to the open-loop action of each lane's step and clipped again; then scaled by ``leader_max_speed``."""
     last = base.shape[0] - 1
     for b in range(action.shape[0]):
         for j in range(action.shape[1]):
             for c in range(2):
                 a = min(1.0, max(-1.0, action[b, j, c]))
                 if last >= 0:
-                    a = min(1.0, max(-1.0, base[min(steps[b], last), c] + residual_scale * a))
+                    a = min(1.0, max(-1.0, base[min(steps[b], last), j, c] + residual_scale * a))
                 vel[c, j, b] = a * vmax
 
 

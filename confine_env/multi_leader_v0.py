@@ -32,8 +32,8 @@ other keys are ignored.
 
 ## Arguments
 ``parallel_env(n_leaders=2, scenario="case1", render_mode=None, max_cycles=None, **overrides)``;
-``overrides`` as for ``confine_env/Confine-v0`` (single-leader-only options, residual mode and the
-unicycle follower, are refused).
+``overrides`` as for ``confine_env/Confine-v0``; ``residual=+1|-1`` makes each agent's action a
+correction to its phased open-loop leader. The unicycle follower is single-leader only.
 
 ## Version History
 * v0: initial release.

@@ -144,7 +144,8 @@ class Scenario:
             policy learns a correction to the paper's controller, within the same speed bound.
         residual_scale: weight of the policy's action in residual mode [-].
         n_leaders: number of leaders ``M``; every follower feels the sum of their repulsions. The
-            single-agent env needs 1; the PettingZoo env takes more.
+            single-agent env needs 1; the PettingZoo env takes more (in residual mode each leader
+            corrects its own phased open-loop leader, phase ``phi + 2 pi j / M``).
         follower_model: ``"point"`` (eq:MainSys, the default) or ``"unicycle"``, the
             differential-drive robot of the experiment (:mod:`confine_env.unicycle`).
         robot_substeps: fixed RK4 substeps per control interval for the unicycle [-].
@@ -227,8 +228,8 @@ class Scenario:
         check_range("residual_scale", self.residual_scale, 0.0, None)
         check_range("n_leaders", self.n_leaders, 1, 64, integer=True)
         object.__setattr__(self, "n_leaders", int(self.n_leaders))
-        if self.n_leaders > 1 and (self.residual is not None or self.follower_model != "point"):
-            raise ValueError("n_leaders > 1 needs residual=None and follower_model='point'")
+        if self.n_leaders > 1 and self.follower_model != "point":
+            raise ValueError("n_leaders > 1 needs follower_model='point'")
         if self.follower_model not in ("point", "unicycle"):
             raise ValueError(f"follower_model must be 'point' or 'unicycle', got {self.follower_model!r}")
         check_range("robot_substeps", self.robot_substeps, 1, 100_000, integer=True)

@@ -155,3 +155,18 @@ def test_evaluate_compares_on_the_multi_leader_env(tmp_path):
     rows = evaluate(["open_loop:cw", "open_loop:ccw"], episodes=2, out=str(tmp_path), n_leaders=2, horizon=1.0)
     assert [r.policy for r in rows] == ["open_loop:cw (M=2)", "open_loop:ccw (M=2)"]
     assert (tmp_path / "table.md").exists() and (tmp_path / "results.json").exists()
+
+
+def test_residual_with_zero_correction_is_the_phased_open_loop():
+    from agents import PhasedOpenLoopLeaders
+
+    plain = multi_leader_v0.parallel_env(n_leaders=3, horizon=2.0)
+    resid = multi_leader_v0.parallel_env(n_leaders=3, horizon=2.0, residual=-1)
+    leaders = PhasedOpenLoopLeaders.from_env(plain, direction=-1)
+    plain.reset(seed=2)
+    resid.reset(seed=2)
+    for k in range(50):
+        a = plain.step(leaders.actions(k))
+        b = resid.step({agent: np.zeros(2) for agent in resid.agents})
+        for agent in a[0]:
+            np.testing.assert_array_equal(a[0][agent], b[0][agent])
