@@ -58,9 +58,17 @@ def train_shared(n_leaders: int = 2, timesteps: int = 200_000, seed: int = 0, n_
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor
 
+    from baselines.train import load_hyperparams
+
     torch.set_num_threads(1)
     venv = VecMonitor(make_shared_vec_env(n_copies, n_leaders=n_leaders, **env_kwargs))
-    model = PPO("MlpPolicy", venv, n_steps=256, batch_size=1024, seed=seed, device="cpu", verbose=0)
+    # the single-leader PPO hyperparameters (baselines/hyperparams/ppo.yml), with batches that fit
+    hp = load_hyperparams("ppo")
+    keep = ("n_steps", "n_epochs", "gamma", "gae_lambda", "learning_rate", "ent_coef", "clip_range")
+    kwargs = {k: hp[k] for k in keep if k in hp}
+    kwargs["batch_size"] = min(int(hp.get("batch_size", 64)), kwargs.get("n_steps", 2048) * venv.num_envs)
+    policy_kwargs = eval(hp["policy_kwargs"], {"dict": dict}) if isinstance(hp.get("policy_kwargs"), str) else None
+    model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs, **kwargs)
     model.learn(timesteps)
     if out:
         os.makedirs(out, exist_ok=True)
