@@ -33,10 +33,10 @@ class OpenLoopLeader:
 
     def __init__(self, scenario: Scenario, omega: float | None = None, phase: float | None = None,
                  direction: int = 1, radius: float | None = None):
+        self._actions = open_loop_actions(scenario, omega, phase, direction, radius)  # validates every argument
         self.scenario = scenario
         self.omega = float(scenario.omega if omega is None else omega)
-        self.direction = int(direction) if direction in (1, -1) else direction
-        self._actions = open_loop_actions(scenario, omega, phase, direction, radius)
+        self.direction = int(direction)
         self.phase = float(scenario.leader_start_phase if phase is None else phase)
         self.radius = orbit_radius(scenario, self.omega) if radius is None else float(radius)
 
