@@ -6,4 +6,4 @@ collect_ignore = []
 if importlib.util.find_spec("stable_baselines3") is None:  # the "train" extra
     collect_ignore += ["confine_env/sb3_vec_env.py", "tests/test_sb3_adapter.py", "tests/test_training.py"]
 if importlib.util.find_spec("pettingzoo") is None:  # the "multiagent" extra
-    collect_ignore += ["confine_env/multi_leader_v0.py"]
+    collect_ignore += ["confine_env/multi_leader_v1.py"]

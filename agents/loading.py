@@ -1,16 +1,15 @@
-"""Turn a policy spec (``open_loop``, ``zero``, ``random`` or a saved SB3 model) into an object with
-SB3's ``predict`` protocol."""
+"""Turn a policy spec (:mod:`agents.spec`: ``open_loop:cw``, ``zero``, ``random``, a saved SB3 model)
+into an object with SB3's ``predict`` protocol."""
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-from agents.open_loop import OpenLoopLeader
+from agents.open_loop import OpenLoopLeader, PhasedOpenLoopLeaders
+from agents.spec import PolicySpec, parse_policy_spec
 from confine_env.params import Scenario
 
-__all__ = ["ZeroLeader", "RandomLeader", "load_policy"]
+__all__ = ["ZeroLeader", "RandomLeader", "load_policy", "policy_env_kwargs"]
 
 
 class ZeroLeader:
@@ -32,21 +31,40 @@ class RandomLeader:
         return self.rng.uniform(-1.0, 1.0, obs.shape[:-1] + (2,)), state
 
 
-def load_policy(spec: str, scenario: Scenario, direction: int = -1, omega: float | None = None,
-                phase: float | None = None):
-    """``open_loop`` | ``zero`` | ``random`` | path to an SB3 ``.zip`` (PPO or SAC)."""
-    if spec == "open_loop":
-        if scenario.n_leaders > 1:
-            from agents.open_loop import PhasedOpenLoopLeaders
+def policy_env_kwargs(spec: str | PolicySpec) -> dict:
+    """Env options a policy needs: its orbit frequency for ``open_loop:DIR:OMEGA``, the options
+    a model was trained with (its residual mode, for instance), those of a wrapper's base."""
+    spec = parse_policy_spec(spec)
+    if spec.base is not None:
+        return policy_env_kwargs(spec.base)
+    if spec.kind == "open_loop" and spec.omega is not None:
+        return {"omega": spec.omega}
+    if spec.kind == "model":
+        from agents.sb3 import model_env_kwargs
 
-            return PhasedOpenLoopLeaders(scenario, omega=omega, phase=phase, direction=direction)
-        return OpenLoopLeader(scenario, omega=omega, phase=phase, direction=direction)
-    if spec == "zero":
+        return model_env_kwargs(spec.path)
+    return {}
+
+
+def load_policy(spec: str | PolicySpec, scenario: Scenario):
+    """The policy a spec names (:mod:`agents.spec`), built for ``scenario``: with several
+    leaders, ``open_loop`` is the phased open-loop leaders.
+
+    Raises:
+        ValueError: a bad spec (naming it and the accepted forms), or a kind this function cannot build.
+    """
+    spec = parse_policy_spec(spec)
+    if spec.kind == "open_loop":
+        direction = -1 if spec.direction is None else spec.direction
+        if scenario.n_leaders > 1:
+            return PhasedOpenLoopLeaders(scenario, omega=spec.omega, direction=direction)
+        return OpenLoopLeader(scenario, omega=spec.omega, direction=direction)
+    if spec.kind == "zero":
         return ZeroLeader()
-    if spec == "random":
-        return RandomLeader()
-    if os.path.exists(spec) or os.path.exists(spec + ".zip"):
+    if spec.kind == "random":
+        return RandomLeader(spec.seed)
+    if spec.kind == "model":
         from agents.sb3 import load_sb3_policy
 
-        return load_sb3_policy(spec)
-    raise ValueError(f"policy must be open_loop, zero, random or a path to an SB3 model, got {spec!r}")
+        return load_sb3_policy(spec.path)
+    raise ValueError(f"policy spec {spec.text!r}: load_policy cannot build kind {spec.kind!r}")

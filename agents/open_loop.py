@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from confine_env.open_loop import open_loop_actions, open_loop_path, orbit_radius
-from confine_env.params import Scenario
+from agents.path_index import PathIndex
+from confine_env.open_loop import open_loop_actions, open_loop_path
+from confine_env.params import Scenario, orbit_radius
 
 __all__ = ["OpenLoopLeader", "PhasedOpenLoopLeaders"]
 
@@ -15,9 +18,12 @@ class OpenLoopLeader:
 
     The recurrent ``state`` returned by :meth:`predict` is the step count of each episode, so
     ``stable_baselines3.common.evaluation.evaluate_policy`` scores it like any model, on any
-    number of environments. Actions are the secant velocities of the closed-form path, so the
-    leader is exactly on it at every control instant; they are float64 (a float32 action would
-    move the leader off the path by about 1e-8 per step).
+    number of environments. Called without it (``action, _ = leader.predict(obs)``, the loop of
+    SB3's tutorials), it reads the step from the observation (:mod:`agents.path_index`) and plays
+    the same action, or raises if the observation is on no step of its path. Actions are the
+    secant velocities of the closed-form path, so the leader is exactly on it at every control
+    instant; they are float64 (a float32 action would move the leader off the path by about 1e-8
+    per step).
 
     Args:
         scenario: the task (its T, dt, R, trajectory and speed bound are used).
@@ -38,7 +44,8 @@ class OpenLoopLeader:
         self.omega = float(scenario.omega if omega is None else omega)
         self.direction = int(direction)
         self.phase = float(scenario.leader_start_phase if phase is None else phase)
-        self.radius = orbit_radius(scenario, self.omega) if radius is None else float(radius)
+        self.radius = orbit_radius(scenario.physics.R, self.omega, scenario.dt) if radius is None else float(radius)
+        self._index: PathIndex | None = None  # built by the first predict without a state
 
     @classmethod
     def from_env(cls, env, direction: int = 1, phase: float | None = None, omega: float | None = None,
@@ -57,21 +64,51 @@ class OpenLoopLeader:
         """The normalised secant velocity for control step ``step`` (float64)."""
         return self._actions[min(int(step), len(self._actions) - 1)].copy()
 
+    def actions_at(self, steps: np.ndarray) -> np.ndarray:
+        """The actions ``(n, 2)`` for step counts ``(n,)`` (the last one past the horizon)."""
+        return self._actions[np.minimum(steps, len(self._actions) - 1)]
+
+    def steps(self, observation, state=None, episode_start=None) -> np.ndarray:
+        """The step count ``(n,)`` of each observation: 0 where an episode starts, else ``state``,
+        else read from the observation."""
+        obs = np.asarray(observation).reshape(-1, np.shape(observation)[-1])
+        n = obs.shape[0]
+        start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+        if state is not None:
+            steps = np.array(state, dtype=np.int64).reshape(n)
+        else:
+            steps = np.zeros(n, dtype=np.int64)
+            if not start.all():
+                steps[~start] = self._path_index().steps(obs[~start])
+        steps[start] = 0
+        return steps
+
+    def _path_index(self) -> PathIndex:
+        if self._index is None:
+            sc = self.scenario
+            if sc.leader_start_phase is None:
+                raise ValueError("the env starts the leader at a random phase, so the step cannot be read from "
+                                 "the observation; pass the state that predict returns back to it")
+            # the env starts the leader on its own orbit and this leader adds its secants from there
+            phi = sc.leader_start_phase
+            start = sc.trajectory.position(np.zeros(1))[:, 0] + orbit_radius(sc.physics.R, sc.omega, sc.dt) * np.array(
+                [math.cos(phi), math.sin(phi)])
+            path = self.leader_position(np.arange(len(self._actions) + 1) * sc.dt)
+            self._index = PathIndex(sc, path - path[:, :1] + start[:, None], self._actions)
+        return self._index
+
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(observation)
-        batched = obs.ndim == 2
-        n = obs.shape[0] if batched else 1
-        steps = np.zeros(n, dtype=np.int64) if state is None else np.array(state, dtype=np.int64).reshape(n)
-        if episode_start is not None:
-            steps[np.asarray(episode_start, dtype=bool).reshape(n)] = 0
-        actions = self._actions[np.minimum(steps, len(self._actions) - 1)]
-        return (actions if batched else actions[0]), steps + 1
+        steps = self.steps(observation, state, episode_start)
+        actions = self.actions_at(steps)
+        return (actions if np.ndim(observation) == 2 else actions[0]), steps + 1
 
 
 class PhasedOpenLoopLeaders:
     """M open-loop leaders on the same orbit, leader j at phase ``phi + 2 pi j / M`` (the
     multi-leader baseline). ``predict`` returns actions ``(n_envs, M, 2)`` (or ``(M, 2)``) and
     :meth:`actions` the dict a PettingZoo env takes."""
+
+    acts_for_all_leaders = True  # one predict call returns every leader's action (confine_env.roa.leader_actions)
 
     def __init__(self, scenario: Scenario, omega: float | None = None, phase: float | None = None,
                  direction: int = 1, radius: float | None = None):
@@ -87,6 +124,7 @@ class PhasedOpenLoopLeaders:
         return {f"leader_{j}": leader.action(step) for j, leader in enumerate(self.leaders)}
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        parts = [leader.predict(observation, state, episode_start) for leader in self.leaders]
-        actions = np.stack([p[0] for p in parts], axis=-2)
-        return actions, parts[0][1]
+        # one step count for all: leader 0's own entries (0..5) locate it when no state is passed
+        steps = self.leaders[0].steps(observation, state, episode_start)
+        actions = np.stack([leader.actions_at(steps) for leader in self.leaders], axis=-2)
+        return (actions if np.ndim(observation) == 2 else actions[0]), steps + 1

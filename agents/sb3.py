@@ -7,7 +7,11 @@ import pickle
 
 import numpy as np
 
-__all__ = ["SB3Policy", "load_sb3_policy"]
+__all__ = ["SB3Policy", "load_sb3_policy", "model_env_kwargs"]
+
+# options that shape training episodes only; evaluation uses its own horizon and initial ball
+_TRAINING_ONLY = ("horizon", "init_radius", "keepout_penalty", "outside_penalty", "tracking_penalty",
+                  "terminate_on_violation")
 
 
 class SB3Policy:
@@ -54,3 +58,19 @@ def load_sb3_policy(path: str) -> SB3Policy:
             vn = pickle.load(f)
         obs_rms, clip = vn.obs_rms, vn.clip_obs
     return SB3Policy(model, obs_rms, clip)
+
+
+def model_env_kwargs(path: str) -> dict:
+    """Env options a model was trained with, less training-only ones: from ``<model>.config.yml``
+    beside it (shipped models) or the ``config.yml`` of its run folder."""
+    import yaml
+
+    folder = os.path.dirname(os.path.abspath(path))
+    stem = os.path.splitext(os.path.abspath(path))[0]
+    for cfg in (stem + ".config.yml", os.path.join(folder, "config.yml"),
+                os.path.join(os.path.dirname(folder), "config.yml")):
+        if os.path.exists(cfg):
+            with open(cfg) as f:
+                kwargs = yaml.safe_load(f)["hyperparams"].get("env_kwargs", {})
+            return {k: v for k, v in kwargs.items() if k not in _TRAINING_ONLY}
+    return {}

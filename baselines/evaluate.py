@@ -1,10 +1,10 @@
 """Evaluate leaders on the same seeds: ``confine evaluate`` or ``python -m baselines.evaluate``.
 
-Policies are given as specs:
+Policies are given as specs (the grammar of :mod:`agents.spec`):
 
 * ``open_loop:cw`` / ``open_loop:ccw`` (the paper's leader, clockwise / counter-clockwise), with
-  an optional orbit frequency: ``open_loop:cw:14``;
-* ``zero`` (standing still), ``random`` (uniform actions);
+  an optional orbit frequency: ``open_loop:cw:14`` (the env's omega too);
+* ``zero`` (standing still), ``random`` or ``random:SEED`` (uniform actions);
 * a path to a saved SB3 model; the env options it was trained with are read from the
   ``config.yml`` of its run folder (residual mode, for instance), while the horizon and the
   initial ball are the evaluation's.
@@ -27,16 +27,14 @@ import sys
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import yaml
 
-from agents.loading import RandomLeader, ZeroLeader
-from agents.open_loop import OpenLoopLeader
-from confine_env.roa import wilson_interval
-from confine_env.vector_env import ConfineVectorEnv
+from agents.loading import load_policy, policy_env_kwargs
+from agents.spec import PolicySpec, parse_policy_spec
+from confine_env.episodes import EpisodeBatch
+from confine_env.roa import leader_actions, wilson_interval
+from confine_env.scenarios import make_scenario
 
 SHIPPED_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_case1.zip")
-_TRAINING_ONLY = ("horizon", "init_radius", "keepout_penalty", "outside_penalty", "tracking_penalty",
-                  "terminate_on_violation")
 
 
 @dataclass
@@ -53,47 +51,14 @@ class Metrics:
     std_return: float
 
 
-def resolve(spec: str) -> tuple[object | None, dict, str]:
-    """``(policy or None, env kwargs, label)``; ``None`` means "build from the scenario" (open loop)."""
-    if spec.startswith("open_loop"):
-        parts = spec.split(":")
-        direction = {"cw": -1, "ccw": 1}.get(parts[1] if len(parts) > 1 else "cw")
-        if direction is None:
-            raise ValueError(f"open_loop direction must be cw or ccw, got {spec!r}")
-        kwargs = {"omega": float(parts[2])} if len(parts) > 2 else {}
-        return direction, kwargs, spec
-    if spec == "zero":
-        return ZeroLeader(), {}, spec
-    if spec == "random":
-        return RandomLeader(), {}, spec
-    if os.path.exists(spec):
-        from agents.sb3 import load_sb3_policy
-
-        return load_sb3_policy(spec), model_env_kwargs(spec), os.path.basename(spec)
-    raise ValueError(f"unknown policy {spec!r}: open_loop:cw|ccw[:OMEGA], zero, random or a model path")
-
-
-def model_env_kwargs(path: str) -> dict:
-    """Env options a model was trained with, less training-only ones: from ``<model>.config.yml``
-    beside it (shipped models) or the ``config.yml`` of its run folder."""
-    folder = os.path.dirname(os.path.abspath(path))
-    stem = os.path.splitext(os.path.abspath(path))[0]
-    for cfg in (stem + ".config.yml", os.path.join(folder, "config.yml"),
-                os.path.join(os.path.dirname(folder), "config.yml")):
-        if os.path.exists(cfg):
-            with open(cfg) as f:
-                kwargs = yaml.safe_load(f)["hyperparams"].get("env_kwargs", {})
-            return {k: v for k, v in kwargs.items() if k not in _TRAINING_ONLY}
-    return {}
-
-
-def run_episodes(policy, env_kwargs: dict, episodes: int, seed: int, record: int = 0):
-    """Play ``episodes`` lanes to their first end; return per-episode arrays and recorded paths."""
-    venv = ConfineVectorEnv(num_envs=episodes, **env_kwargs)
-    if isinstance(policy, int):
-        policy = OpenLoopLeader(venv.scenario, direction=policy, omega=env_kwargs.get("omega"))
-    obs, info = venv.reset(seed=seed)
-    sc = venv.scenario
+def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: int, record: int = 0):
+    """Play ``episodes`` lanes (one leader or ``n_leaders`` in ``env_kwargs``) to their first end, in
+    one batch; return per-episode arrays and recorded paths. ``env_kwargs`` should include the options
+    the policy needs (:func:`agents.loading.policy_env_kwargs`)."""
+    sc = make_scenario(**env_kwargs)
+    batch = EpisodeBatch(sc, episodes)
+    policy = load_policy(spec, sc)
+    obs, info = batch.reset(seed=seed)
     R = sc.physics.R
     live = np.ones(episodes, dtype=bool)
     success = np.zeros(episodes, dtype=bool)
@@ -105,9 +70,10 @@ def run_episodes(policy, env_kwargs: dict, episodes: int, seed: int, record: int
     paths = [[] for _ in range(record)]
     state, start = None, np.ones(episodes, dtype=bool)
     while live.any():
-        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        action, state = leader_actions(policy, obs, state, start)
         start[:] = False
-        obs, reward, term, trunc, info = venv.step(np.asarray(action, dtype=np.float64))
+        out = batch.step(action)
+        obs, reward, term, trunc, info = out.obs, out.reward, out.terminated, out.truncated, out.infos
         d = np.linalg.norm(info["followers"][:, :, :2] - info["target"][:, None, :], axis=2) / R
         ret += np.where(live, reward, 0.0)
         err_sum += np.where(live, d.mean(axis=1), 0.0)
@@ -125,45 +91,12 @@ def run_episodes(policy, env_kwargs: dict, episodes: int, seed: int, record: int
             "violation": violation}, paths, sc
 
 
-def run_multi_leader_episodes(spec: str, n_leaders: int, env_kwargs: dict, episodes: int, seed: int) -> dict:
-    """Episodes of ``multi_leader_v0``: ``open_loop:cw|ccw[:OMEGA]`` (phased leaders) or a shared
-    SB3 policy (one ``predict`` on every leader's observation)."""
-    from agents.open_loop import PhasedOpenLoopLeaders
-    from confine_env import multi_leader_v0
-
-    per = {key: np.zeros(episodes) for key in ("return", "mean_err", "max_err", "violation")}
-    per["success"] = np.zeros(episodes, dtype=bool)
-    model = None
-    if not spec.startswith("open_loop"):
-        from agents.sb3 import load_sb3_policy
-
-        model = load_sb3_policy(spec)
-        env_kwargs = {**env_kwargs, **model_env_kwargs(spec)}  # e.g. the residual mode it was trained in
-    for e in range(episodes):
-        env = multi_leader_v0.parallel_env(n_leaders=n_leaders, **env_kwargs)
-        obs, _ = env.reset(seed=seed + e)
-        if model is None:
-            direction, kwargs, _ = resolve(spec)
-            leaders = PhasedOpenLoopLeaders(env.scenario, direction=direction, omega=kwargs.get("omega"))
-        sc, k, errs, terminated = env.scenario, 0, [], False
-        while env.agents:
-            if model is None:
-                actions = leaders.actions(k)
-            else:
-                stacked = np.stack([obs[a] for a in env.agents])
-                acts, _ = model.predict(stacked, deterministic=True)
-                actions = dict(zip(env.agents, acts))
-            obs, rewards, terms, truncs, infos = env.step(actions)
-            k += 1
-            d = np.linalg.norm(env.engine.fol[0:2, :, 0].T - env.engine.target_pos[:, 0], axis=1) / sc.physics.R
-            errs.append(d)
-            per["return"][e] += next(iter(rewards.values()))
-            per["violation"][e] += sc.dt * float(max(info["cost"] for info in infos.values()))
-            terminated = any(terms.values())
-        errs = np.array(errs)
-        per["mean_err"][e], per["max_err"][e] = errs.mean(), errs.max()
-        per["success"][e] = bool(env.engine.confined[0]) and not terminated
-    return per
+def _metrics(label: str, per: dict, episodes: int) -> Metrics:
+    wins = int(per["success"].sum())
+    lo, hi = wilson_interval(wins, episodes)
+    return Metrics(label, episodes, wins / episodes, lo, hi, float(per["mean_err"].mean()),
+                   float(per["max_err"].mean()), float(per["violation"].mean()), float(per["return"].mean()),
+                   float(per["return"].std()))
 
 
 def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, seed: int = 10_000,
@@ -171,30 +104,16 @@ def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, see
              **overrides) -> list[Metrics]:
     """Evaluate every policy spec on the same seeds; write the table, JSON and plots to ``out``."""
     rows, recorded = [], []
-    n_leaders = int(overrides.pop("n_leaders", 1))
+    n_leaders = int(overrides.get("n_leaders", 1))
     base = {"scenario": scenario, **overrides, **({} if init_radius is None else {"init_radius": init_radius})}
-    for spec in specs:
-        if n_leaders > 1:  # the multi-leader env: metrics only, no episode plots
-            per = run_multi_leader_episodes(spec, n_leaders, base, episodes, seed)
-            wins = int(per["success"].sum())
-            lo, hi = wilson_interval(wins, episodes)
-            rows.append(Metrics(f"{os.path.basename(spec)} (M={n_leaders})", episodes, wins / episodes, lo, hi,
-                                float(per["mean_err"].mean()), float(per["max_err"].mean()),
-                                float(per["violation"].mean()), float(per["return"].mean()),
-                                float(per["return"].std())))
-            continue
-        policy, kwargs, label = resolve(spec)
-        per, paths, sc = run_episodes(policy, {**base, **kwargs}, episodes, seed, record=min(3, episodes))
-        wins = int(per["success"].sum())
-        lo, hi = wilson_interval(wins, episodes)
-        rows.append(Metrics(label, episodes, wins / episodes, lo, hi, float(per["mean_err"].mean()),
-                            float(per["max_err"].mean()), float(per["violation"].mean()),
-                            float(per["return"].mean()), float(per["return"].std())))
-        recorded.append((label, paths, sc))
+    for text in specs:
+        spec = parse_policy_spec(text)
+        env_kwargs = {**base, **policy_env_kwargs(spec)}  # e.g. the residual mode a model was trained in
+        per, paths, sc = run_episodes(spec, env_kwargs, episodes, seed, record=min(3, episodes))
+        rows.append(_metrics(spec.label if n_leaders == 1 else f"{spec.label} (M={n_leaders})", per, episodes))
+        recorded.append((spec.label, paths, sc))
     if out:
         os.makedirs(out, exist_ok=True)
-        if not recorded:  # multi-leader runs: the table and JSON only
-            recorded = None
         with open(os.path.join(out, "results.json"), "w") as f:
             json.dump({"scenario": scenario, "episodes": episodes, "seed": seed, "init_radius": init_radius,
                        "results": [asdict(r) for r in rows]}, f, indent=2)
@@ -230,8 +149,9 @@ def plot_episodes(recorded, path: str) -> None:
         for c, episode in enumerate(paths):
             ax = axes[r][c]
             fol = np.array([e[0] for e in episode]) / R
-            lead = np.array([e[1] for e in episode]) / R
-            ax.plot(lead[:, 0], lead[:, 1], color="C0", lw=0.2, alpha=0.4)
+            lead = np.array([e[1] for e in episode]).reshape(len(episode), -1, 2) / R  # (steps, M, 2)
+            for j in range(lead.shape[1]):
+                ax.plot(lead[:, j, 0], lead[:, j, 1], color="C0", lw=0.2, alpha=0.4)
             for i in range(fol.shape[1]):
                 ax.plot(fol[:, i, 0], fol[:, i, 1], color="C3", lw=0.6)
             ax.add_patch(plt.Circle((0, 0), 1.0, fill=False, ls="--", color="k", lw=0.8))
@@ -261,7 +181,7 @@ def write_gif(recorded, path: str, frames: int = 80) -> None:
     episode = paths[0]
     R = sc.physics.R
     fol = np.array([e[0] for e in episode]) / R
-    lead = np.array([e[1] for e in episode]) / R
+    lead = np.array([e[1] for e in episode]).reshape(len(episode), -1, 2) / R  # (steps, M, 2)
     idx = np.linspace(0, len(episode) - 1, min(frames, len(episode))).astype(int)
     fig, ax = plt.subplots(figsize=(3.5, 3.5))
     ax.add_patch(plt.Circle((0, 0), 1.0, fill=False, ls="--", color="k", lw=0.8))
@@ -274,7 +194,7 @@ def write_gif(recorded, path: str, frames: int = 80) -> None:
 
     def update(j):
         k = idx[j]
-        leader_dot.set_data([lead[k, 0]], [lead[k, 1]])
+        leader_dot.set_data(lead[k, :, 0], lead[k, :, 1])
         follower_dots.set_data(fol[k, :, 0], fol[k, :, 1])
         return leader_dot, follower_dots
 
@@ -298,7 +218,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     p.add_argument("--init-radius", type=float, default=None, help="initial 4-ball radius (default: the scenario's)")
     p.add_argument("--out", default="results/evaluate")
     p.add_argument("--no-gif", action="store_true")
-    p.add_argument("--n-leaders", type=int, default=1, help="evaluate on multi_leader_v0 with M leaders")
+    p.add_argument("--n-leaders", type=int, default=1, help="evaluate on multi_leader_v1 with M leaders")
     p.add_argument("--horizon", type=float, default=None)
     return p
 

@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from agents.open_loop import OpenLoopLeader
-from confine_env.open_loop import orbit_radius
+from confine_env.params import orbit_radius
 from confine_env.roa import confinement_probability, r50
 from confine_env.scenarios import make_scenario
 
@@ -31,7 +31,7 @@ def admissible_omegas(scenario, step: float) -> np.ndarray:
     omegas = []
     w = step
     while w * scenario.dt < math.pi:
-        if w * orbit_radius(scenario, w) + target_speed <= scenario.leader_max_speed:
+        if w * orbit_radius(scenario.physics.R, w, scenario.dt) + target_speed <= scenario.leader_max_speed:
             omegas.append(round(w, 6))
         w += step
     return np.array(omegas)

@@ -19,15 +19,15 @@ ENV_NAME = "confine_multi_leader"
 def _make_env(config: dict):
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
 
-    from confine_env import multi_leader_v0
+    from confine_env import multi_leader_v1
 
-    return ParallelPettingZooEnv(multi_leader_v0.parallel_env(**config))
+    return ParallelPettingZooEnv(multi_leader_v1.parallel_env(**config))
 
 
 def build_config(n_leaders: int = 2, policies: str = "shared", env_kwargs: dict | None = None,
                  train_batch_size: int = 4000, minibatch_size: int = 500, num_epochs: int = 5,
                  num_env_runners: int = 0, seed: int = 0):
-    """A PPOConfig for ``multi_leader_v0`` on RLlib's new API stack."""
+    """A PPOConfig for ``multi_leader_v1`` on RLlib's new API stack."""
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
     from ray.rllib.core.rl_module.rl_module import RLModuleSpec

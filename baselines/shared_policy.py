@@ -1,4 +1,4 @@
-"""One SB3 policy shared by all leaders of ``multi_leader_v0``, through SuperSuit.
+"""One SB3 policy shared by all leaders of ``multi_leader_v1``, through SuperSuit.
 
 SuperSuit turns the ParallelEnv into a vector env with one slot per (copy, agent) pair, so a
 single PPO policy acts for every leader (their observations are the same function of the state,
@@ -44,9 +44,9 @@ def make_shared_vec_env(n_copies: int = 8, **env_kwargs: Any) -> SeededVecEnv:
     """``n_copies`` multi-leader envs, each leader a slot of one SB3 VecEnv."""
     import supersuit as ss
 
-    from confine_env import multi_leader_v0
+    from confine_env import multi_leader_v1
 
-    venv = ss.pettingzoo_env_to_vec_env_v1(multi_leader_v0.parallel_env(**env_kwargs))
+    venv = ss.pettingzoo_env_to_vec_env_v1(multi_leader_v1.parallel_env(**env_kwargs))
     venv = ss.concat_vec_envs_v1(venv, n_copies, num_cpus=0, base_class="stable_baselines3")
     return SeededVecEnv(venv.venv)
 
@@ -58,6 +58,7 @@ def train_shared(n_leaders: int = 2, timesteps: int = 200_000, seed: int = 0, n_
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor
 
+    from baselines.policy_kwargs import parse_policy_kwargs
     from baselines.train import load_hyperparams
 
     torch.set_num_threads(1)
@@ -67,8 +68,8 @@ def train_shared(n_leaders: int = 2, timesteps: int = 200_000, seed: int = 0, n_
     keep = ("n_steps", "n_epochs", "gamma", "gae_lambda", "learning_rate", "ent_coef", "clip_range")
     kwargs = {k: hp[k] for k in keep if k in hp}
     kwargs["batch_size"] = min(int(hp.get("batch_size", 64)), kwargs.get("n_steps", 2048) * venv.num_envs)
-    policy_kwargs = eval(hp["policy_kwargs"], {"dict": dict}) if isinstance(hp.get("policy_kwargs"), str) else None
-    model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs, **kwargs)
+    model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
+                policy_kwargs=parse_policy_kwargs(hp.get("policy_kwargs")), **kwargs)
     model.learn(timesteps)
     if out:
         os.makedirs(out, exist_ok=True)

@@ -25,7 +25,12 @@ from typing import Any
 
 import yaml
 
+from baselines.policy_kwargs import parse_policy_kwargs
+
 ENV_ID = "confine_env/Confine-v0"
+# Seed ranges, disjoint: training lanes are seeded seed .. seed + n_envs - 1; model selection
+# (EvalCallback) draws from SELECTION_SEED + seed onwards; `confine evaluate` uses 10_000 .. 10_199.
+SELECTION_SEED = 1_000_000
 HYPERPARAMS = os.path.join(os.path.dirname(__file__), "hyperparams")
 _ZOO_ONLY = {"n_envs", "n_timesteps", "policy", "env_kwargs", "normalize", "env_wrapper", "frame_stack",
              "callback", "policy_kwargs", "vec_env_wrapper"}
@@ -135,17 +140,18 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     env_kw = hp.pop("env_kwargs", {})
     normalize = hp.pop("normalize", False)
     policy = hp.pop("policy", "MlpPolicy")
-    policy_kwargs = hp.pop("policy_kwargs", None)
+    policy_kwargs = parse_policy_kwargs(hp.pop("policy_kwargs", None))
     for key in _ZOO_ONLY:
         hp.pop(key, None)
-    if isinstance(policy_kwargs, str):
-        policy_kwargs = eval(policy_kwargs, {"dict": dict, "nn": torch.nn})  # rl-zoo3 stores them as code
     cls = algos[config["algo"]]
     ckpt_dir = os.path.join(run_dir, "checkpoints")
     last = _last_checkpoint(run_dir) if resume else None
     stats = None if last is None else os.path.join(ckpt_dir, f"model_vecnormalize_{last[1]}_steps.pkl")
     venv = make_vec_env(env_kw, n, seed, normalize, stats)
-    eval_env = make_vec_env(env_kw, min(n, eval_episodes), seed + 10_000, normalize, stats, training=False)
+    # model selection: held-out seeds that neither training nor `confine evaluate` draws, over the
+    # full horizon (the training horizon may be shorter), with the training episode-end rules
+    eval_kw = {k: v for k, v in env_kw.items() if k != "horizon"}
+    eval_env = make_vec_env(eval_kw, min(n, eval_episodes), SELECTION_SEED + seed, normalize, stats, training=False)
 
     if last is not None:
         model = cls.load(last[0], env=venv, device="cpu")

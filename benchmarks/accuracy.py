@@ -10,7 +10,6 @@ state, and the substeps per control step. The clockwise open-loop leader confine
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 import gymnasium as gym
@@ -18,9 +17,7 @@ import numpy as np
 
 import confine_env  # noqa: F401
 from agents.open_loop import OpenLoopLeader
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests"))
-from reference import reference_interval  # noqa: E402
+from benchmarks.reference import reference_interval
 
 
 def measure(tol: float, seed: int = 1) -> dict:

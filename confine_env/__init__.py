@@ -5,6 +5,7 @@ Importing the package registers ``confine_env/Confine-v0`` with Gymnasium.
 
 from __future__ import annotations
 
+from confine_env import _numba_cache  # noqa: F401  (first: it locates the cache of every compiled module)
 from confine_env.params import Physics, Scenario
 from confine_env.scenarios import make_scenario, scenario_names
 

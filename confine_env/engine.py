@@ -1,37 +1,76 @@
 """``BatchEngine``: B independent episodes of one scenario, stepped together.
 
-The single env is ``BatchEngine(num_envs=1)``, the vector env uses ``num_envs=B`` and the
-analysis tools drive it directly. The physics is in :mod:`confine_env.kernels`, the observation
-in :mod:`confine_env.observations` and the reward in :mod:`confine_env.rewards`; this class only
-holds the state and calls them.
+This is the one engine surface of the project. The single env is ``BatchEngine(num_envs=1)``,
+the vector env uses ``num_envs=B``, the multi-leader env is one lane with M leaders, and the
+analysis tools drive the engine directly. Each env only adapts what the engine returns to its
+API: the observations (:mod:`confine_env.observations`), the batched ``info`` arrays
+(:meth:`BatchEngine.infos`), the action box (:func:`action_space`) and the reward
+(:mod:`confine_env.rewards`). The physics is in :mod:`confine_env.kernels`.
+
+``info["termination_reason"]`` is an integer code, the index into :data:`TERMINATION_REASONS`:
+
+| code | name | meaning |
+|---|---|---|
+| 0 | ``none`` | the episode goes on (or was truncated) |
+| 1 | ``follower_escaped`` | a follower is farther than ``escape_factor * R`` from the target |
+| 2 | ``integration_failed`` | the integrator could not meet its tolerance; the state is the step's start |
+| 3 | ``confinement_violated`` | ``terminate_on_violation=True`` and the Definition was violated |
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
+from gymnasium import spaces
 
 from confine_env import kernels, rewards
-from confine_env.observations import ENCODINGS, encode_into, encoding_constants, observation_size
-from confine_env.params import Scenario, check_range
-from confine_env.trajectories import _eval_series
+from confine_env.observations import (
+    ObservationScales,
+    encode_agents_into,
+    encode_state_into,
+    observation_scales,
+    observation_size,
+    state_size,
+)
+from confine_env.params import Scenario, as_finite, check_range
+from confine_env.trajectories import NO_SERIES, Series, eval_series
 
-__all__ = ["BatchEngine", "StepResult", "REASONS", "check_action", "sample_followers"]
+__all__ = ["BatchEngine", "StepResult", "TERMINATION_REASONS", "INFO_KEYS", "action_space", "check_action",
+           "reason_name", "sample_followers"]
 
-REASON_NONE, REASON_ESCAPED, REASON_INTEGRATION, REASON_VIOLATED = 0, 1, 2, 3
-REASONS = {REASON_NONE: None, REASON_ESCAPED: "follower_escaped", REASON_INTEGRATION: "integration_failed",
-           REASON_VIOLATED: "confinement_violated"}
-_OPTION_KEYS = ("followers", "leader", "init_radius")
+TERMINATION_REASONS = ("none", "follower_escaped", "integration_failed", "confinement_violated")
+REASON_NONE, REASON_ESCAPED, REASON_INTEGRATION, REASON_VIOLATED = range(len(TERMINATION_REASONS))
+# The keys of every info, in every env, on every step and after every reset.
+INFO_KEYS = ("t", "followers", "leader", "leader_velocity", "target", "confined", "cost", "leader_distance",
+             "termination_reason", "substeps")
+RESET_OPTIONS = ("followers", "leader", "init_radius")
+
+
+def action_space() -> spaces.Box:
+    """Each leader's action: its velocity divided by ``leader_max_speed``, per component."""
+    return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+
+
+def reason_name(code: int) -> str:
+    """The name of a ``termination_reason`` code (see :data:`TERMINATION_REASONS`)."""
+    return TERMINATION_REASONS[int(code)]
+
+
+def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
+    """The action as float64 of ``shape``; ``ValueError`` if its shape is wrong or it is not finite."""
+    return as_finite(action, shape, "action")
 
 
 @dataclass
 class StepResult:
     """Per-lane results of one batched step (all arrays of leading size B)."""
 
-    obs: np.ndarray
+    obs: np.ndarray  # (B, M, D): every agent's observation
     reward: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
@@ -41,14 +80,44 @@ class StepResult:
     leader_cost: np.ndarray  # (M, B): each leader's keep-out cost
 
 
-def sample_followers(rng: np.random.Generator, n: int, radius: float, center: np.ndarray) -> np.ndarray:
-    """``(N, 4)`` absolute states drawn uniformly from the 4-ball of ``radius`` about
-    ``(center, 0, 0)`` (PAPER-NOTES, errata 4 and 5)."""
-    g = rng.standard_normal((n, 4))
-    g /= np.linalg.norm(g, axis=1, keepdims=True)
-    r = radius * rng.random(n) ** 0.25
-    states = g * r[:, None]
-    states[:, 0:2] += center
+class _Lanes(NamedTuple):
+    """The episode state the compiled step reads and updates in place."""
+
+    fol: np.ndarray  # (4, N, B)
+    leader: np.ndarray  # (2, M, B)
+    leader_vel: np.ndarray  # (2, M, B)
+    t: np.ndarray
+    steps: np.ndarray
+    h: np.ndarray
+    confined: np.ndarray
+    substeps: np.ndarray
+    target_pos: np.ndarray  # (2, B)
+    target_vel: np.ndarray
+
+
+class _StepConfig(NamedTuple):
+    dt: float
+    T: float
+    max_steps: int
+    max_substeps: int
+    use_series: bool
+    series: Series
+    kernel: tuple  # kernels.kernel_args(...)
+    reward: rewards.RewardParams
+    scales: ObservationScales
+
+
+def sample_followers(rngs: Sequence[np.random.Generator], n: int, radius: float, center: np.ndarray) -> np.ndarray:
+    """``(K, N, 4)`` absolute states, lane k drawn from ``rngs[k]`` uniformly from the 4-ball of
+    ``radius`` about ``(center, 0, 0)`` (docs: notes on the paper, errata 4 and 5)."""
+    g = np.empty((len(rngs), n, 4))
+    u = np.empty((len(rngs), n))
+    for k, rng in enumerate(rngs):  # each lane's own generator, in its own order: the seeding contract
+        g[k] = rng.standard_normal((n, 4))
+        u[k] = rng.random(n)
+    g /= np.linalg.norm(g, axis=2, keepdims=True)
+    states = g * (radius * u**0.25)[..., None]
+    states[..., 0:2] += center
     return states
 
 
@@ -56,20 +125,24 @@ class BatchEngine:
     """Batched state, reset and step. Not a Gymnasium env itself: the envs wrap it."""
 
     def __init__(self, scenario: Scenario, num_envs: int = 1, encoding: str = "plain", num_threads: int = 1):
-        if encoding not in ENCODINGS:
-            raise ValueError(f"observation_encoding must be one of {ENCODINGS}, got {encoding!r}")
         check_range("num_envs", num_envs, 1, None, integer=True)
         check_range("num_threads", num_threads, 1, 256, integer=True)
         self.num_threads = int(num_threads)
         self.scenario = scenario
         self.encoding = encoding
-        self.num_envs = int(num_envs)
-        n, b = scenario.n_followers, self.num_envs
-        self.n_followers = n
-        self.obs_size = observation_size(n)
-        self.kernel_args = kernels.kernel_args(scenario.physics, n, scenario.rtol, scenario.atol)
-        self.fol = np.zeros((4, n, b))
+        self.num_envs = b = int(num_envs)
+        self.n_followers = n = scenario.n_followers
         self.n_leaders = m = scenario.n_leaders
+        self.obs_size = observation_size(n, m)
+        self.state_size = state_size(n, m)
+        self.kernel_args = kernels.kernel_args(scenario.physics, n, scenario.integrator.rtol, scenario.integrator.atol)
+        series = scenario.trajectory.series()
+        self._python_target = series is None  # a Python trajectory: evaluated outside the compiled step
+        self._config = _StepConfig(float(scenario.dt), float(scenario.T), int(scenario.max_steps),
+                                   int(scenario.integrator.max_substeps), not self._python_target,
+                                   NO_SERIES if series is None else series, self.kernel_args,
+                                   rewards.reward_params(scenario), observation_scales(scenario, encoding))
+        self.fol = np.zeros((4, n, b))
         self.leader = np.zeros((2, m, b))  # (x, y) of each leader j in each lane
         self.leader_vel = np.zeros((2, m, b))
         self.t = np.zeros(b)
@@ -79,45 +152,64 @@ class BatchEngine:
         self.substeps = np.zeros(b, dtype=np.int64)
         self.target_pos = np.zeros((2, b))
         self.target_vel = np.zeros((2, b))
-        self._series = scenario.trajectory.series()
-        self._no_series = (np.zeros(2), np.zeros(2), np.zeros((2, 0)), np.zeros((2, 0)), np.zeros(0))
-        self._empty = np.zeros((2, b))
-        self._reward_args = (float(scenario.physics.R), float(scenario.outside_penalty),
-                             float(scenario.keepout_penalty), float(scenario.escape_factor),
-                             float(scenario.tracking_penalty), bool(scenario.terminate_on_violation))
-        self._obs_args = (*encoding_constants(scenario), encoding == "sorted")
+        # the last step's outcome per lane, reported in infos
+        self.cost = np.zeros(b)
+        self.reason = np.zeros(b, dtype=np.int8)
+        self.leader_distance = np.zeros(b)
+        self.leader_cost = np.zeros((m, b))
         self.robot = None
-        if scenario.follower_model == "unicycle":
+        if scenario.robot is not None:
             from confine_env import unicycle
 
             self._robot_args = unicycle.robot_args(scenario, self.kernel_args)
             self.robot = np.zeros((unicycle.ROBOT_STATE, n, b))
             self.robot_held = np.zeros((2, b))  # the leader position the robot last received
             self.robot_next_sample = np.zeros(b)
-        self._base_actions = None
-        self._no_base = np.zeros((0, scenario.n_leaders, 2))
-        self._max_steps = scenario.max_steps
+        self._base_actions = np.zeros((0, m, 2))
         if scenario.residual is not None:
             from confine_env.open_loop import open_loop_actions
 
             # the phased open-loop leaders (leader j at phase phi + 2 pi j / M): (steps, M, 2)
-            phases = scenario.leader_start_phase + 2.0 * math.pi * np.arange(self.n_leaders) / self.n_leaders
+            phases = scenario.leader_start_phase + 2.0 * math.pi * np.arange(m) / m
             self._base_actions = np.stack([open_loop_actions(scenario, phase=float(p), direction=scenario.residual)
                                            for p in phases], axis=1)
+
+    # Everything that makes up an episode's state, lane last (arrays) or lane-indexed (vectors):
+    # followers, leaders, time, step count, the integrator's step size, the last outcome, the robot.
+    _LANE_ARRAYS = ("fol", "leader", "leader_vel", "target_pos", "target_vel", "leader_cost")
+    _LANE_VECTORS = ("t", "steps", "h", "confined", "substeps", "cost", "reason", "leader_distance")
+    _ROBOT_ARRAYS = ("robot", "robot_held")
+    _ROBOT_VECTORS = ("robot_next_sample",)
+
+    def _state_names(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        if self.robot is None:
+            return self._LANE_ARRAYS, self._LANE_VECTORS
+        return self._LANE_ARRAYS + self._ROBOT_ARRAYS, self._LANE_VECTORS + self._ROBOT_VECTORS
+
+    def snapshot(self, lanes=None) -> dict[str, np.ndarray]:
+        """A copy of the full simulator state of ``lanes`` (default all): restore it with
+        :meth:`restore`, into the same or other lanes, of this engine or one of the same scenario."""
+        idx = np.arange(self.num_envs) if lanes is None else np.atleast_1d(np.asarray(lanes, dtype=np.int64))
+        arrays, vectors = self._state_names()
+        snap = {name: np.ascontiguousarray(getattr(self, name)[..., idx]) for name in arrays}
+        snap.update({name: getattr(self, name)[idx].copy() for name in vectors})
+        return snap
+
+    def restore(self, snap: dict[str, np.ndarray], lanes=None) -> None:
+        """Put a :meth:`snapshot` back, lane for lane, into ``lanes`` (default all); a snapshot of
+        one lane restored into K lanes clones it K times."""
+        idx = np.arange(self.num_envs) if lanes is None else np.atleast_1d(np.asarray(lanes, dtype=np.int64))
+        arrays, vectors = self._state_names()
+        for name in arrays:
+            getattr(self, name)[..., idx] = snap[name]
+        for name in vectors:
+            getattr(self, name)[idx] = snap[name]
 
     def take(self, lanes: np.ndarray) -> BatchEngine:
         """A new engine holding only ``lanes`` (same scenario), their states copied."""
         lanes = np.asarray(lanes, dtype=np.int64)
         new = BatchEngine(self.scenario, max(1, len(lanes)), self.encoding, self.num_threads)
-        new._base_actions = self._base_actions
-        for name in ("fol", "leader", "leader_vel", "target_pos", "target_vel"):
-            setattr(new, name, np.ascontiguousarray(getattr(self, name)[..., lanes]))
-        for name in ("t", "steps", "h", "confined", "substeps"):
-            setattr(new, name, getattr(self, name)[lanes].copy())
-        if self.robot is not None:
-            new.robot = np.ascontiguousarray(self.robot[..., lanes])
-            new.robot_held = np.ascontiguousarray(self.robot_held[:, lanes])
-            new.robot_next_sample = self.robot_next_sample[lanes].copy()
+        new.restore(self.snapshot(lanes))
         return new
 
     # ----------------------------------------------------------------- target
@@ -128,136 +220,159 @@ class BatchEngine:
         return sc.trajectory.position(theta), sc.trajectory.derivative(theta) / sc.T
 
     # ------------------------------------------------------------------ reset
-    def initial_state(self, rng: np.random.Generator, options: dict | None) -> tuple[np.ndarray, np.ndarray]:
-        """Draw (or take from ``options``) one episode's ``(N, 4)`` followers and its leaders,
-        ``(2,)`` for one and ``(M, 2)`` for several (leader j at phase ``leader_start_phase + 2 pi
-        j / M`` on the orbit)."""
+    def draw_initial_states(self, rngs: Sequence[np.random.Generator],
+                            options: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Initial followers ``(K, N, 4)`` and leaders ``(K, M, 2)`` for K lanes, lane k drawn from
+        ``rngs[k]`` (or taken from ``options``). Leader j starts on the orbit at phase
+        ``leader_start_phase + 2 pi j / M`` (random phase if ``None``)."""
         sc = self.scenario
         options = {} if options is None else dict(options)
-        unknown = set(options) - set(_OPTION_KEYS)
+        unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; accepted: {list(_OPTION_KEYS)}")
-        center = sc.trajectory.position(np.zeros(1))[:, 0]
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; accepted: {list(RESET_OPTIONS)}")
         radius = options.get("init_radius", sc.init_radius)
         check_range("options['init_radius']", radius, 0.0, None)
-        followers = sample_followers(rng, self.n_followers, float(radius), center)
-        phase = sc.leader_start_phase
-        if phase is None:
-            phase = rng.uniform(0.0, 2.0 * math.pi)
-        phases = phase + 2.0 * math.pi * np.arange(self.n_leaders) / self.n_leaders
-        leader = center + sc.orbit_radius * np.stack([np.cos(phases), np.sin(phases)], axis=1)
+        center = sc.trajectory.position(np.zeros(1))[:, 0]
+        followers = sample_followers(rngs, self.n_followers, float(radius), center)
+        phase = np.full(len(rngs), 0.0 if sc.leader_start_phase is None else sc.leader_start_phase)
+        if sc.leader_start_phase is None:
+            phase = np.array([rng.uniform(0.0, 2.0 * math.pi) for rng in rngs])
+        phases = phase[:, None] + 2.0 * math.pi * np.arange(self.n_leaders) / self.n_leaders  # (K, M)
+        leaders = center + sc.orbit_radius * np.stack([np.cos(phases), np.sin(phases)], axis=2)
         if options.get("followers") is not None:
-            followers = _as_finite(options["followers"], (self.n_followers, 4), "options['followers']").copy()
+            followers[:] = as_finite(options["followers"], (self.n_followers, 4), "options['followers']")
         if options.get("leader") is not None:
             shape = (2,) if self.n_leaders == 1 else (self.n_leaders, 2)
-            leader = _as_finite(options["leader"], shape, "options['leader']").reshape(self.n_leaders, 2).copy()
-        gaps = followers[:, None, 0:2] - leader[None, :, :]
+            leaders[:] = as_finite(options["leader"], shape, "options['leader']").reshape(self.n_leaders, 2)
+        gaps = followers[:, :, None, 0:2] - leaders[:, None, :, :]
         if np.any(np.hypot(gaps[..., 0], gaps[..., 1]) <= 0.0):
             raise ValueError("options: a follower may not start exactly on a leader")
-        return followers, (leader[0] if self.n_leaders == 1 else leader)
+        return followers, leaders
 
-    def reset_lane(self, lane: int, followers: np.ndarray, leader: np.ndarray) -> None:
-        leader = np.asarray(leader, dtype=float).reshape(self.n_leaders, 2)
-        self.fol[:, :, lane] = followers.T
-        self.leader[:, :, lane] = leader.T
+    def reset_lanes(self, lanes: np.ndarray, followers: np.ndarray, leaders: np.ndarray) -> None:
+        """Start episodes in ``lanes`` (K indices) from ``followers (K, N, 4)`` and ``leaders (K, M, 2)``."""
+        lanes = np.asarray(lanes, dtype=np.int64)
+        if lanes.size == 0:
+            return
+        followers = np.asarray(followers, dtype=float)
+        leaders = np.asarray(leaders, dtype=float).reshape(len(lanes), self.n_leaders, 2)
+        self.fol[:, :, lanes] = followers.transpose(2, 1, 0)
+        self.leader[:, :, lanes] = leaders.transpose(2, 1, 0)
         if self.robot is not None:  # heading away from the leader, PI integrator empty
-            away = followers[:, 0:2] - leader[0]
-            self.robot[0:4, :, lane] = followers.T
-            self.robot[4, :, lane] = np.arctan2(away[:, 1], away[:, 0])
-            self.robot[5, :, lane] = 0.0
-            self.robot_held[:, lane] = leader[0]
-            self.robot_next_sample[lane] = 0.0
             from confine_env.unicycle import robot_velocity
 
-            self.fol[2:4, :, lane] = robot_velocity(self.robot[:, :, lane : lane + 1], self._robot_args)[:, :, 0]
-        self.leader_vel[:, :, lane] = 0.0
-        self.t[lane] = 0.0
-        self.steps[lane] = 0
-        self.h[lane] = self.scenario.dt
-        self.substeps[lane] = 0
-        pos, vel = self.target(self.t[lane : lane + 1])
-        self.target_pos[:, lane] = pos[:, 0]
-        self.target_vel[:, lane] = vel[:, 0]
+            away = followers[:, :, 0:2] - leaders[:, 0:1, :]
+            self.robot[0:4, :, lanes] = followers.transpose(2, 1, 0)
+            self.robot[4, :, lanes] = np.arctan2(away[..., 1], away[..., 0])  # (K, N): numpy puts the lane axis first
+            self.robot[5, :, lanes] = 0.0
+            self.robot_held[:, lanes] = leaders[:, 0].T
+            self.robot_next_sample[lanes] = 0.0
+            self.fol[2:4, :, lanes] = robot_velocity(np.ascontiguousarray(self.robot[:, :, lanes]), self._robot_args)
+        self.leader_vel[:, :, lanes] = 0.0
+        self.t[lanes] = 0.0
+        self.steps[lanes] = 0
+        self.h[lanes] = self.scenario.dt
+        self.substeps[lanes] = 0
+        pos, vel = self.target(np.zeros(1))
+        self.target_pos[:, lanes] = pos
+        self.target_vel[:, lanes] = vel
         R = self.scenario.physics.R
-        d = np.hypot(*(followers[:, 0:2] - pos[:, 0]).T)
-        keep_out = np.hypot(*(leader - pos[:, 0]).T)
-        self.confined[lane] = bool(np.all(d < R) and np.all(keep_out >= R))
+        d = np.hypot(followers[..., 0] - pos[0, 0], followers[..., 1] - pos[1, 0])  # (K, N)
+        keep_out = np.hypot(leaders[..., 0] - pos[0, 0], leaders[..., 1] - pos[1, 0])  # (K, M)
+        self.confined[lanes] = np.all(d < R, axis=1) & np.all(keep_out >= R, axis=1)
+        self.cost[lanes] = 0.0
+        self.reason[lanes] = REASON_NONE
+        self.leader_distance[lanes] = keep_out.min(axis=1)
+        self.leader_cost[:, lanes] = 0.0
+
+    def reset(self, lanes: np.ndarray, rngs: Sequence[np.random.Generator], options: dict | None = None) -> None:
+        """Draw and start episodes in ``lanes``, lane ``lanes[k]`` from ``rngs[k]``."""
+        followers, leaders = self.draw_initial_states(rngs, options)
+        self.reset_lanes(lanes, followers, leaders)
 
     # ------------------------------------------------------------------- step
     def step(self, action: np.ndarray) -> StepResult:
-        """Advance every lane by one control interval. ``action`` is ``(B, 2)`` and finite;
-        components are clipped to [-1, 1] (the nearest admissible action)."""
+        """Advance every lane by one control interval. ``action`` is ``(B, M, 2)`` (or ``(B, 2)`` for
+        one leader) and finite; components are clipped to [-1, 1] (the nearest admissible action)."""
         sc = self.scenario
-        b = self.num_envs
-        vel = np.empty((2, self.n_leaders, b))
-        base = self._no_base if self._base_actions is None else self._base_actions
-        _leader_velocity(np.asarray(action).reshape(b, self.n_leaders, 2), base, self.steps, sc.residual_scale,
+        b, m = self.num_envs, self.n_leaders
+        vel = np.empty((2, m, b))
+        _leader_velocity(np.asarray(action).reshape(b, m, 2), self._base_actions, self.steps, sc.residual_scale,
                          sc.leader_max_speed, vel)
-        res = StepResult(np.empty((b, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
-                         np.empty(b, dtype=bool), np.empty(b), np.empty(b, dtype=np.int8), np.empty(b),
-                         np.empty((self.n_leaders, b)))
-        if self._series is None:  # a Python trajectory: evaluate it at the step's end first
+        res = StepResult(np.empty((b, m, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
+                         np.empty(b, dtype=bool), self.cost, self.reason, self.leader_distance, self.leader_cost)
+        if self._python_target:  # evaluate it at the step's end first
             theta = (self.t + sc.dt) / sc.T
             pre_pos, pre_vel = sc.trajectory.position(theta), sc.trajectory.derivative(theta)
         else:
-            pre_pos = pre_vel = self._empty
-        series = self._series or self._no_series
+            pre_pos = pre_vel = self.target_pos  # unused
         status = np.zeros(b, dtype=np.int8)
         threaded = self.robot is None and self.num_threads > 1
         if threaded:  # the same kernel, its lane blocks shared among threads (opt-in)
             status, self.substeps = kernels.integrate_interval(self.fol, self.leader, vel, sc.dt, self.h,
-                                                               self.kernel_args, threads=self.num_threads)
-        if self.robot is not None:  # the unicycle's own integrator; the rest of the step is shared
-            from confine_env.unicycle import integrate_robots, robot_velocity
-
-            before = (self.robot.copy(), self.robot_held.copy(), self.robot_next_sample.copy())
-            integrate_robots(self.robot, np.ascontiguousarray(self.leader[:, 0]), np.ascontiguousarray(vel[:, 0]),
-                             self.t, sc.dt, self.robot_held,
-                             self.robot_next_sample, self._robot_args)
-            bad = ~np.all(np.isfinite(self.robot), axis=(0, 1))
-            if bad.any():  # fixed-step RK4 overflowed: keep the lane's state, end its episode
-                self.robot[..., bad], self.robot_held[:, bad] = before[0][..., bad], before[1][:, bad]
-                self.robot_next_sample[bad] = before[2][bad]
-                status[bad] = kernels.STATUS_FAILED
-            self.fol[0:2] = self.robot[0:2]
-            self.fol[2:4] = robot_velocity(self.robot, self._robot_args)
-        _advance(self.robot is None and not threaded, status, self.fol, self.leader, self.leader_vel, vel, self.t,
-                 self.steps,
-                 self.h, self.confined, self.target_pos, self.target_vel, self.substeps,
-                 sc.dt, self._max_steps, self.kernel_args, self._series is not None, series, sc.T,
-                 pre_pos, pre_vel, self._reward_args, self._obs_args,
+                                                               self.kernel_args, self._config.max_substeps,
+                                                               threads=self.num_threads)
+        if self.robot is not None:
+            status = self._integrate_robots(vel)
+        lanes = _Lanes(self.fol, self.leader, self.leader_vel, self.t, self.steps, self.h, self.confined,
+                       self.substeps, self.target_pos, self.target_vel)
+        _advance(self.robot is None and not threaded, status, lanes, vel, self._config, pre_pos, pre_vel,
                  res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason, res.leader_distance,
                  res.leader_cost)
         return res
 
+    def _integrate_robots(self, vel: np.ndarray) -> np.ndarray:
+        """The unicycle's own integrator (the rest of the step is shared); returns the lane status."""
+        from confine_env.unicycle import integrate_robots, robot_velocity
+
+        status = np.zeros(self.num_envs, dtype=np.int8)
+        before = (self.robot.copy(), self.robot_held.copy(), self.robot_next_sample.copy())
+        integrate_robots(self.robot, np.ascontiguousarray(self.leader[:, 0]), np.ascontiguousarray(vel[:, 0]),
+                         self.t, self.scenario.dt, self.robot_held, self.robot_next_sample, self._robot_args)
+        bad = ~np.all(np.isfinite(self.robot), axis=(0, 1))
+        if bad.any():  # fixed-step RK4 overflowed: keep the lane's state, end its episode
+            self.robot[..., bad], self.robot_held[:, bad] = before[0][..., bad], before[1][:, bad]
+            self.robot_next_sample[bad] = before[2][bad]
+            status[bad] = kernels.STATUS_FAILED
+        self.fol[0:2] = self.robot[0:2]
+        self.fol[2:4] = robot_velocity(self.robot, self._robot_args)
+        return status
+
+    # ------------------------------------------------------------ read-outs
     def observe(self) -> np.ndarray:
-        out = np.empty((self.num_envs, self.obs_size), dtype=np.float32)
-        encode_into(self.fol, self.leader[:, 0], self.leader_vel[:, 0], self.target_pos, self.target_vel,
-                    *self._obs_args, out)
+        """Every agent's observation, ``(B, M, D)`` float32 (agent 0 is the single env's)."""
+        out = np.empty((self.num_envs, self.n_leaders, self.obs_size), dtype=np.float32)
+        encode_agents_into(self.fol, self.leader, self.leader_vel, self.target_pos, self.target_vel,
+                           self._config.scales, out)
         return out
 
-    def lane_info(self, lane: int, cost: float = 0.0, reason: int = REASON_NONE,
-                  leader_distance: float | None = None) -> dict:
-        """The ``info`` dict of one lane: raw physical state and the Definition's status."""
-        if leader_distance is None:
-            gaps = self.leader[:, :, lane] - self.target_pos[:, lane : lane + 1]
-            leader_distance = float(np.min(np.hypot(gaps[0], gaps[1])))
-        leader = self.leader[:, :, lane].T.copy()  # (M, 2); (2,) for one leader
-        leader_vel = self.leader_vel[:, :, lane].T.copy()
-        if self.n_leaders == 1:
-            leader, leader_vel = leader[0], leader_vel[0]
+    def state(self) -> np.ndarray:
+        """The global state of each lane, ``(B, S)`` float32 (see :mod:`confine_env.observations`)."""
+        out = np.empty((self.num_envs, self.state_size), dtype=np.float32)
+        encode_state_into(self.fol, self.leader, self.leader_vel, self.target_pos, self.target_vel,
+                          self._config.scales, out)
+        return out
+
+    def infos(self) -> dict[str, np.ndarray]:
+        """The batched ``info`` of every lane (fresh arrays, leading size B), keys :data:`INFO_KEYS`:
+        raw physical state, the Definition's status and the last step's outcome."""
+        one = self.n_leaders == 1
         return {
-            "t": float(self.t[lane]),
-            "followers": self.fol[:, :, lane].T.copy(),
-            "leader": leader,
-            "leader_velocity": leader_vel,
-            "target": self.target_pos[:, lane].copy(),
-            "confined": bool(self.confined[lane]),
-            "cost": float(cost),
-            "leader_distance": float(leader_distance),
-            "termination_reason": REASONS[int(reason)],
-            "substeps": int(self.substeps[lane]),
+            "t": self.t.copy(),
+            "followers": self.fol.transpose(2, 1, 0).copy(),  # (B, N, 4) absolute [x, y, vx, vy]
+            "leader": (self.leader[:, 0].T if one else self.leader.transpose(2, 1, 0)).copy(),
+            "leader_velocity": (self.leader_vel[:, 0].T if one else self.leader_vel.transpose(2, 1, 0)).copy(),
+            "target": self.target_pos.T.copy(),
+            "confined": self.confined.copy(),
+            "cost": self.cost.copy(),
+            "leader_distance": self.leader_distance.copy(),
+            "termination_reason": self.reason.astype(np.int64),
+            "substeps": self.substeps.copy(),
         }
+
+    def lane_info(self, lane: int) -> dict:
+        """The ``info`` of one lane: arrays for the arrays, Python scalars for the scalars."""
+        return {k: (v[lane].item() if v.ndim == 1 else v[lane]) for k, v in self.infos().items()}
 
 
 @numba.njit(cache=True, nogil=True)
@@ -276,74 +391,54 @@ def _leader_velocity(action, base, steps, residual_scale, vmax, vel):
 
 
 @numba.njit(cache=True, nogil=True)
-def _advance(integrate, status, fol, leader, leader_vel, vel, t, steps, h, confined, target_pos, target_vel, substeps,
-             dt, max_steps, kargs, use_series, series, T, pre_pos, pre_vel, reward_args, obs_args,
+def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel,
              obs, reward, cost, terminated, truncated, reason, leader_distance, leader_cost):
     """One control step for every lane: physics, then target, outcome and observation, fused."""
+    fol, leader, t, T = lanes.fol, lanes.leader, lanes.t, config.T
     B = fol.shape[2]
     M = leader.shape[1]
     rel0 = np.empty((2, M, B))
     for j in range(M):
         for b in range(B):
-            rel0[0, j, b] = leader[0, j, b] - target_pos[0, b]
-            rel0[1, j, b] = leader[1, j, b] - target_pos[1, b]
+            rel0[0, j, b] = leader[0, j, b] - lanes.target_pos[0, b]
+            rel0[1, j, b] = leader[1, j, b] - lanes.target_pos[1, b]
     if integrate:  # point-mass followers (eq:MainSys); a unicycle was integrated by the caller
-        kernels.integrate_into(fol, leader, vel, dt, h, kargs, status, substeps)
+        kernels.integrate_into(fol, leader, vel, config.dt, lanes.h, config.kernel, status, lanes.substeps,
+                               config.max_substeps)
     theta = np.empty(B)
     for b in range(B):
-        ok = status[b] == kernels.STATUS_OK
-        if ok:
-            t[b] += dt
+        if status[b] == kernels.STATUS_OK:
+            t[b] += config.dt
             for j in range(M):
                 for c in range(2):
-                    leader[c, j, b] += vel[c, j, b] * dt
-                    leader_vel[c, j, b] = vel[c, j, b]
-        steps[b] += 1
+                    leader[c, j, b] += vel[c, j, b] * config.dt
+                    lanes.leader_vel[c, j, b] = vel[c, j, b]
+        lanes.steps[b] += 1
         theta[b] = t[b] / T
-    if use_series:
+    pos, tv = pre_pos, pre_vel
+    if config.use_series:
         pos = np.empty((2, B))
         tv = np.empty((2, B))
-        _eval_series(theta, series[0], series[1], series[2], series[3], series[4], pos, tv)
-    else:
-        pos = pre_pos
-        tv = pre_vel
+        eval_series(theta, config.series, pos, tv)
     for b in range(B):
         if status[b] == kernels.STATUS_OK:
             for c in range(2):
-                target_pos[c, b] = pos[c, b]
-                target_vel[c, b] = tv[c, b] / T
+                lanes.target_pos[c, b] = pos[c, b]
+                lanes.target_vel[c, b] = tv[c, b] / T
     escaped = np.empty(B, dtype=np.bool_)
-    rewards.step_outcome(fol, rel0, leader, target_pos, reward_args[0], reward_args[1], reward_args[2],
-                         reward_args[3], reward_args[4], reward, cost, confined, escaped, leader_distance,
-                         leader_cost)
+    outside = np.empty(B, dtype=np.bool_)
+    rewards.step_outcome(fol, rel0, leader, lanes.target_pos, config.reward, reward, cost, lanes.confined, escaped,
+                         outside, leader_distance, leader_cost)
+    stop_at_keepout = config.reward.terminate_on_keepout
     for b in range(B):
         if status[b] != kernels.STATUS_OK:
             reason[b] = REASON_INTEGRATION
         elif escaped[b]:
             reason[b] = REASON_ESCAPED
-        elif reward_args[5] and not confined[b]:
+        elif config.reward.terminate_on_violation and (not lanes.confined[b] if stop_at_keepout else outside[b]):
             reason[b] = REASON_VIOLATED
         else:
             reason[b] = REASON_NONE
         terminated[b] = reason[b] != REASON_NONE
-        truncated[b] = steps[b] >= max_steps
-    encode_into(fol, leader[:, 0], leader_vel[:, 0], target_pos, target_vel, obs_args[0], obs_args[1],
-                obs_args[2], obs_args[3], obs)
-
-
-def _as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:
-    """``value`` as a float64 array of ``shape``; ``ValueError`` naming ``name`` otherwise."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a float array of shape {shape}, got {value!r}") from exc
-    if arr.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
-    return arr
-
-
-def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
-    """The action as float64 of ``shape``; ``ValueError`` if its shape is wrong or it is not finite."""
-    return _as_finite(action, shape, "action")
+        truncated[b] = lanes.steps[b] >= config.max_steps
+    encode_agents_into(fol, leader, lanes.leader_vel, lanes.target_pos, lanes.target_vel, config.scales, obs)

@@ -6,9 +6,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
-from confine_env.engine import BatchEngine, check_action
+from confine_env.engine import BatchEngine, action_space, check_action
 from confine_env.observations import observation_space
 from confine_env.rendering import RenderingMixin
 from confine_env.scenarios import make_scenario
@@ -60,37 +59,52 @@ class ConfineEnv(RenderingMixin, gym.Env):
 
     ## Starting State
     Followers are drawn uniformly from the 4-ball of radius ``init_radius`` about
-    ``(gamma(0), 0, 0)`` in ``(x, y, v_x, v_y)`` (PAPER-NOTES, errata 4 and 5). The leader starts on
+    ``(gamma(0), 0, 0)`` in ``(x, y, v_x, v_y)`` (docs: notes on the paper, errata 4 and 5). The leader starts on
     its orbit circle of radius ``rho = R / cos(omega dt / 2)`` about gamma(0), at angle
     ``leader_start_phase`` (random if ``None``). ``reset(options=...)`` accepts ``"followers"``
     ((N, 4) absolute states), ``"leader"`` ((2,)) and ``"init_radius"``.
 
     ## Episode End
-    Termination: a follower is farther than ``escape_factor * R`` from the target
-    (``info["termination_reason"] == "follower_escaped"``), or the integrator could not meet its
-    tolerance (``"integration_failed"``; the state is left at the start of the step and no NaN
-    is ever returned), or, with ``terminate_on_violation=True``, as soon as the Definition is
-    violated (``"confinement_violated"``). Truncation: after ``ceil(horizon / dt)`` steps; ``horizon`` defaults to
-    the scenario's T (the paper's final time). The env truncates itself because the step count
-    depends on ``dt`` and the scenario.
+    Termination: a follower is farther than ``escape_factor * R`` from the target, or the
+    integrator could not meet its tolerance (the state is left at the start of the step and no
+    NaN is ever returned), or, with ``terminate_on_violation=True``, as soon as the Definition is
+    violated. ``info["termination_reason"]`` says which, as an integer code:
 
-    ``info`` always carries ``"t"``, ``"followers"`` ((N, 4) absolute ``[x, y, vx, vy]``),
-    ``"leader"`` (2,), ``"leader_velocity"`` (2,, physical units), ``"target"`` (2,),
-    ``"confined"`` (whether the Definition has held at every control instant and on every
-    leader chord so far), ``"cost"``, ``"leader_distance"`` (the leader's closest approach to the
-    target during the step), ``"termination_reason"`` and ``"substeps"``.
+    | code | name | meaning |
+    |---|---|---|
+    | 0 | none | not terminated |
+    | 1 | follower_escaped | a follower is beyond ``escape_factor * R`` |
+    | 2 | integration_failed | the integrator could not meet its tolerance |
+    | 3 | confinement_violated | ``terminate_on_violation`` and the Definition was violated |
+
+    (``confine_env.engine.TERMINATION_REASONS[code]`` is the name.) Truncation: after
+    ``ceil(horizon / dt)`` steps; ``horizon`` defaults to the scenario's T (the paper's final
+    time). The env truncates itself because the step count depends on ``dt`` and the scenario.
+
+    ``info`` has the same keys and dtypes after every reset and step: ``"t"``, ``"followers"``
+    ((N, 4) absolute ``[x, y, vx, vy]``), ``"leader"`` (2,), ``"leader_velocity"`` (2,, physical
+    units), ``"target"`` (2,), ``"confined"`` (whether the Definition has held at every control
+    instant and on every leader chord so far), ``"cost"``, ``"leader_distance"`` (the leader's
+    closest approach to the target during the step), ``"termination_reason"`` (int) and
+    ``"substeps"``.
 
     ## Arguments
     ``gym.make("confine_env/Confine-v0", scenario="case1", render_mode=None,
     observation_encoding="plain", **overrides)``. ``scenario`` is ``"case1"``, ``"case2"``,
     ``"pheeno"`` or a :class:`~confine_env.params.Scenario`. ``overrides`` are any field of
-    :class:`~confine_env.params.Physics` (``A``, ``k``, ``alpha``, ``R``, consensus gains, ``graph``)
-    or :class:`~confine_env.params.Scenario` (``n_followers``, ``init_radius``, ``dt``, ``horizon``,
-    ``leader_max_speed``, ``trajectory``, ...). Their defaults are the table in
-    :mod:`confine_env.scenarios` (and the README).
+    :class:`~confine_env.params.Physics` (``A``, ``k``, ``alpha``, ``R``, consensus gains, ``graph``:
+    edges or ``"ring"``/``"complete"``), :class:`~confine_env.params.Scenario` (``n_followers``,
+    ``init_radius``, ``dt``, ``horizon``, ``leader_max_speed``, ``trajectory``, ...), its groups
+    :class:`~confine_env.params.RewardOptions` (``tracking_penalty``, ...),
+    :class:`~confine_env.params.Integrator` (``rtol``, ``atol``, ``max_substeps``) and
+    :class:`~confine_env.params.Robot` (``robot_heading_kp``, ...; with ``follower_model="unicycle"``).
+    Their defaults are the table in :mod:`confine_env.scenarios`. An unknown keyword raises
+    ``TypeError``; a value out of range raises ``ValueError`` naming the parameter and its range.
 
     ## Version History
-    * v0: initial release.
+    * v0: initial release. Package 0.2.0 keeps the dynamics, observation and reward (results are
+      comparable) and changes ``info``: ``termination_reason`` became an integer code, and the keys
+      are the same on every step; unknown keywords raise ``TypeError``.
 
     ## Example
     >>> import gymnasium as gym
@@ -113,35 +127,28 @@ class ConfineEnv(RenderingMixin, gym.Env):
                  observation_encoding: str = "plain", **overrides: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        self.scenario = make_scenario(scenario, **overrides)
+        self.scenario = make_scenario(scenario, caller="ConfineEnv.__init__", **overrides)
         if self.scenario.n_leaders != 1:
-            raise ValueError(f"n_leaders must be 1 for ConfineEnv (use confine_env.multi_leader_v0), "
+            raise ValueError(f"n_leaders must be 1 for ConfineEnv (use confine_env.multi_leader_v1), "
                              f"got {self.scenario.n_leaders}")
         self.render_mode = render_mode
         self.engine = BatchEngine(self.scenario, 1, observation_encoding)
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self.action_space = action_space()
         self.observation_space = observation_space(self.scenario.n_followers)
         self._renderer = None
-        self._last_cost = 0.0
-        self._last_reason = 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        followers, leader = self.engine.initial_state(self.np_random, options)
-        self.engine.reset_lane(0, followers, leader)
-        self._last_cost, self._last_reason = 0.0, 0
+        self.engine.reset(np.zeros(1, dtype=np.int64), [self.np_random], options)
         if self._renderer is not None:
             self._renderer.clear()
         if self.render_mode == "human":
             self.render()
-        return self.engine.observe()[0], self.engine.lane_info(0)
+        return self.engine.observe()[0, 0], self.engine.lane_info(0)
 
     def step(self, action):
-        act = check_action(action, (2,))
-        res = self.engine.step(act[None, :])
-        self._last_cost, self._last_reason = float(res.cost[0]), int(res.reason[0])
-        info = self.engine.lane_info(0, self._last_cost, self._last_reason, float(res.leader_distance[0]))
+        res = self.engine.step(check_action(action, (2,)))
         if self.render_mode == "human":
             self.render()
-        return res.obs[0], float(res.reward[0]), bool(res.terminated[0]), bool(res.truncated[0]), info
-
+        return (res.obs[0, 0], float(res.reward[0]), bool(res.terminated[0]), bool(res.truncated[0]),
+                self.engine.lane_info(0))

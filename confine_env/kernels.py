@@ -19,7 +19,7 @@ A lane's arithmetic never depends on the other lanes, so lane b of a batch is bi
 the same episode simulated alone. The suggested substep ``h[b]`` is carried from one interval to
 the next (it is part of the episode state).
 
-Powers. ``|d|^(2 alpha) = (r^2)^alpha`` is computed in :func:`_inv_pow`, the one place that
+Powers. ``|d|^(2 alpha) = (r^2)^alpha`` is computed in :func:`inv_pow`, the one place that
 decides it: integer alpha by repeated squaring, half-integer alpha by squaring and one sqrt,
 anything else by ``pow`` (correct, about 10x slower).
 """
@@ -27,6 +27,7 @@ anything else by ``pow`` (correct, about 10x slower).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -37,7 +38,12 @@ __all__ = [
     "POW_HALF_INTEGER",
     "STATUS_OK",
     "STATUS_FAILED",
+    "R2_FLOOR",
+    "KernelParams",
+    "inv_pow",
     "power_mode",
+    "kernel_args",
+    "integrate_into",
     "integrate_interval",
     "follower_derivative",
 ]
@@ -45,7 +51,14 @@ __all__ = [
 POW_GENERAL, POW_INTEGER, POW_HALF_INTEGER = 0, 1, 2
 STATUS_OK, STATUS_FAILED = 0, 1
 _MAX_POW_BITS = 6  # repeated squaring covers integer parts of alpha below 2**6
-_R2_FLOOR = 1e-300  # keeps the divisor provably positive (and the loop vectorisable)
+R2_FLOOR = 1e-300  # keeps the divisor provably positive (and the loop vectorisable)
+
+# Step-size controller: h <- h * clip(SAFETY q^(-1/4), MAX_SHRINK, MAX_GROWTH) for error ratio q.
+SAFETY = 0.9
+MAX_GROWTH = 5.0
+MAX_SHRINK = 0.2
+MIN_STEP_FRACTION = 1e-13  # a lane whose step falls below this fraction of dt has failed
+_ERR_FLOOR = 1e-300  # an error estimate of exactly 0 grows the step by MAX_GROWTH, not 1/0
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
@@ -60,6 +73,23 @@ _B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
 # 5th-order minus embedded 4th-order weights: the local error estimate.
 _E1, _E3, _E4, _E5, _E6, _E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40
 _BLOCK = 64  # lanes integrated together: the stage arrays of a block stay in L1/L2 cache
+_FRESH_PASS = 16  # refilled slots get their first stage in one vector pass when >= 1 / this of all
+
+
+class KernelParams(NamedTuple):
+    """The kernel's parameters (numba passes a named tuple by value): see :func:`kernel_args`."""
+
+    A: float
+    k: float
+    power_mode: int
+    power_n: int
+    alpha: float
+    laplacian: np.ndarray  # (N, N) graph Laplacian of the consensus coupling
+    consensus_position_gain: float
+    consensus_velocity_gain: float
+    coupled: bool
+    rtol: float
+    atol: float
 
 
 def power_mode(alpha: float) -> tuple[int, int]:
@@ -72,7 +102,7 @@ def power_mode(alpha: float) -> tuple[int, int]:
 
 
 @numba.njit(inline="always", error_model="numpy")
-def _inv_pow(r2, mode, n, alpha):
+def inv_pow(r2, mode, n, alpha):
     """``r2^(-alpha)`` for ``r2 > 0``."""
     if mode == POW_GENERAL:
         return r2 ** (-alpha)
@@ -88,240 +118,459 @@ def _inv_pow(r2, mode, n, alpha):
     return 1.0 / p
 
 
+# ---------------------------------------------------------------- the dynamics (eq:MainSys)
+class _Force(NamedTuple):
+    """The scalars of eq:MainSys. Hot loops take these, not :class:`KernelParams`: passing a tuple
+    that holds an array (the Laplacian) into an inlined helper costs a reference count each time."""
+
+    A: float
+    k: float
+    power_mode: int
+    power_n: int
+    alpha: float
+
+
+@numba.njit(inline="always")
+def _force(P):
+    return _Force(P.A, P.k, P.power_mode, P.power_n, P.alpha)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def _repulsion(px, py, lx, ly, F, mode):
+    """eq:MainSys's repulsion ``A d / |d|^(2 alpha)``, ``d = p - p_l``, of one leader at ``(lx, ly)``.
+    ``mode`` is ``F.power_mode``, or that value as a constant where the caller knows it."""
+    dx = px - lx
+    dy = py - ly
+    r2 = max(dx * dx + dy * dy, R2_FLOOR)
+    g = F.A * inv_pow(r2, mode, F.power_n, F.alpha)
+    return g * dx, g * dy
+
+
+@numba.njit(inline="always", error_model="numpy")
+def _f(z, lx, ly, F, mode):
+    """eq:MainSys for one follower ``z = (x, y, v_x, v_y)`` and one leader: ``dz/dt``."""
+    gx, gy = _repulsion(z[0], z[1], lx, ly, F, mode)
+    return z[2], z[3], gx - F.k * z[2], gy - F.k * z[3]
+
+
 @_jit
-def _rhs(y, lx, ly, out, nb, A, k, mode, n, alpha, lap, cp, cv, coupled):
-    """``out = f(y)`` for lanes ``< nb``: eq:MainSys with the repulsions of every leader summed
-    (``lx, ly`` are ``(M, lanes)``), plus the Remark's consensus term."""
-    N = y.shape[1]
+def _rhs(y, lx, ly, out, o, b0, b1, P):
+    """``out[:, o:o + 4] = f(y[:, 0:4])`` for lanes ``b0 .. b1`` (arrays ``[follower, component,
+    lane]``): eq:MainSys with the repulsions of every leader summed (``lx, ly`` are ``(M, lanes)``),
+    plus the Remark's consensus term."""
+    N = y.shape[0]
+    F = _force(P)
     for i in range(N):
-        for b in range(nb):
-            dx = y[0, i, b] - lx[0, b]
-            dy = y[1, i, b] - ly[0, b]
-            r2 = max(dx * dx + dy * dy, _R2_FLOOR)
-            g = A * _inv_pow(r2, mode, n, alpha)
-            out[0, i, b] = y[2, i, b]
-            out[1, i, b] = y[3, i, b]
-            out[2, i, b] = g * dx - k * y[2, i, b]
-            out[3, i, b] = g * dy - k * y[3, i, b]
+        for b in range(b0, b1):
+            gx, gy = _repulsion(y[i, 0, b], y[i, 1, b], lx[0, b], ly[0, b], F, F.power_mode)
+            out[i, o, b] = y[i, 2, b]
+            out[i, o + 1, b] = y[i, 3, b]
+            out[i, o + 2, b] = gx - F.k * y[i, 2, b]
+            out[i, o + 3, b] = gy - F.k * y[i, 3, b]
     for j in range(1, lx.shape[0]):  # further leaders (the multi-leader env)
         for i in range(N):
-            for b in range(nb):
-                dx = y[0, i, b] - lx[j, b]
-                dy = y[1, i, b] - ly[j, b]
-                r2 = max(dx * dx + dy * dy, _R2_FLOOR)
-                g = A * _inv_pow(r2, mode, n, alpha)
-                out[2, i, b] += g * dx
-                out[3, i, b] += g * dy
-    if coupled:
+            for b in range(b0, b1):
+                gx, gy = _repulsion(y[i, 0, b], y[i, 1, b], lx[j, b], ly[j, b], F, F.power_mode)
+                out[i, o + 2, b] += gx
+                out[i, o + 3, b] += gy
+    if P.coupled:
+        lap, cp, cv = P.laplacian, P.consensus_position_gain, P.consensus_velocity_gain
         for i in range(N):
             for j in range(N):
                 w = lap[i, j]
                 if w != 0.0:
-                    for b in range(nb):
-                        out[2, i, b] -= w * (cp * y[0, j, b] + cv * y[2, j, b])
-                        out[3, i, b] -= w * (cp * y[1, j, b] + cv * y[3, j, b])
+                    for b in range(b0, b1):
+                        out[i, o + 2, b] -= w * (cp * y[j, 0, b] + cv * y[j, 2, b])
+                        out[i, o + 3, b] -= w * (cp * y[j, 1, b] + cv * y[j, 3, b])
 
 
-# The Dormand-Prince stage combinations, written out term by term so that each one is a single
-# loop over lanes that LLVM vectorises (a loop over j inside it would not be).
+# ------------------------------------------------------ Dormand-Prince arithmetic, one place each
+# Stage combinations ``y + h (a_1 k_1 + ...)``, summed left to right. Both paths use these, so a
+# lane's floating-point operations are the same in either (and the same as before the paths).
+@numba.njit(inline="always")
+def _lc1(y, h, a0, k0):
+    return y + h * (a0 * k0)
+
+
+@numba.njit(inline="always")
+def _lc2(y, h, a0, k0, a1, k1):
+    return y + h * (a0 * k0 + a1 * k1)
+
+
+@numba.njit(inline="always")
+def _lc3(y, h, a0, k0, a1, k1, a2, k2):
+    return y + h * (a0 * k0 + a1 * k1 + a2 * k2)
+
+
+@numba.njit(inline="always")
+def _lc4(y, h, a0, k0, a1, k1, a2, k2, a3, k3):
+    return y + h * (a0 * k0 + a1 * k1 + a2 * k2 + a3 * k3)
+
+
+@numba.njit(inline="always")
+def _lc5(y, h, a0, k0, a1, k1, a2, k2, a3, k3, a4, k4):
+    return y + h * (a0 * k0 + a1 * k1 + a2 * k2 + a3 * k3 + a4 * k4)
+
+
+@numba.njit(inline="always")
+def _error_estimate(h, k0, k2, k3, k4, k5, k6):
+    """``|y5 - y4|`` of one component (the embedded pair's difference; ``k1`` has weight 0)."""
+    return abs(h * (_E1 * k0 + _E3 * k2 + _E4 * k3 + _E5 * k4 + _E6 * k5 + _E7 * k6))
+
+
+@numba.njit(inline="always")
+def _error_ratio(e, y0, y1, rtol, atol):
+    """One component's error ratio ``e / (atol + rtol max(|y0|, |y1|))``; inf if it or the new
+    value ``y1`` is not finite (so the step is rejected and shrunk)."""
+    q = e / (atol + rtol * max(abs(y0), abs(y1)))
+    return np.inf if not (q < np.inf) or not (abs(y1) < np.inf) else q
+
+
+@numba.njit(inline="always")
+def _step_factor(q):
+    """The controller: the next step is ``h * clip(SAFETY q^(-1/4), MAX_SHRINK, MAX_GROWTH)``."""
+    return min(MAX_GROWTH, max(MAX_SHRINK, SAFETY / math.sqrt(math.sqrt(max(q, _ERR_FLOOR)))))
+
+
+# ------------------------------------------------------------ one substep of every slot, two ways
+# Work arrays are ``[follower, row, slot]``: ``Y`` the state, ``K0`` its first stage f(Y) (the
+# last stage of the previous accepted step), ``YS`` rows 0-3 a stage state or the step's new
+# state, rows 4-7 its last stage and row 8 the follower's error ratio; ``L`` rows 0-3 the leader's
+# position and velocity. Each step leaves the new state, its last stage and the error in ``YS``.
+_YS_ROWS = 9
+
+
+@numba.njit(inline="always", error_model="numpy")
+def _step_registers(Y, K0, YS, L, tau, hs, nb, F, rtol, atol):
+    """Uncoupled followers, one leader, integer alpha: a follower's seven stages stay in registers
+    (the loop over slots is vectorised). The power mode is a constant here, so that no branch on
+    it is left in the loop: LLVM would not vectorise a loop around a ``pow`` call. Inlined into the
+    scheduler, whose work arrays have constant inner extents: LLVM then knows every stride and
+    needs few overlap checks, without which it would not vectorise either."""
+    for i in range(Y.shape[0]):
+        for s in range(nb):
+            h, t = hs[s], tau[s]
+            px, py, vx, vy = L[0, 0, s], L[1, 0, s], L[2, 0, s], L[3, 0, s]
+            y = (Y[i, 0, s], Y[i, 1, s], Y[i, 2, s], Y[i, 3, s])
+            k0 = (K0[i, 0, s], K0[i, 1, s], K0[i, 2, s], K0[i, 3, s])
+            # (tuples indexed by constants only: a loop over components would keep them in memory)
+            z = (_lc1(y[0], h, _A21, k0[0]), _lc1(y[1], h, _A21, k0[1]),
+                 _lc1(y[2], h, _A21, k0[2]), _lc1(y[3], h, _A21, k0[3]))
+            ts = t + _C2 * h
+            k1 = _f(z, px + vx * ts, py + vy * ts, F, POW_INTEGER)
+            z = (_lc2(y[0], h, _A31, k0[0], _A32, k1[0]), _lc2(y[1], h, _A31, k0[1], _A32, k1[1]),
+                 _lc2(y[2], h, _A31, k0[2], _A32, k1[2]), _lc2(y[3], h, _A31, k0[3], _A32, k1[3]))
+            ts = t + _C3 * h
+            k2 = _f(z, px + vx * ts, py + vy * ts, F, POW_INTEGER)
+            z = (_lc3(y[0], h, _A41, k0[0], _A42, k1[0], _A43, k2[0]),
+                 _lc3(y[1], h, _A41, k0[1], _A42, k1[1], _A43, k2[1]),
+                 _lc3(y[2], h, _A41, k0[2], _A42, k1[2], _A43, k2[2]),
+                 _lc3(y[3], h, _A41, k0[3], _A42, k1[3], _A43, k2[3]))
+            ts = t + _C4 * h
+            k3 = _f(z, px + vx * ts, py + vy * ts, F, POW_INTEGER)
+            z = (_lc4(y[0], h, _A51, k0[0], _A52, k1[0], _A53, k2[0], _A54, k3[0]),
+                 _lc4(y[1], h, _A51, k0[1], _A52, k1[1], _A53, k2[1], _A54, k3[1]),
+                 _lc4(y[2], h, _A51, k0[2], _A52, k1[2], _A53, k2[2], _A54, k3[2]),
+                 _lc4(y[3], h, _A51, k0[3], _A52, k1[3], _A53, k2[3], _A54, k3[3]))
+            ts = t + _C5 * h
+            k4 = _f(z, px + vx * ts, py + vy * ts, F, POW_INTEGER)
+            z = (_lc5(y[0], h, _A61, k0[0], _A62, k1[0], _A63, k2[0], _A64, k3[0], _A65, k4[0]),
+                 _lc5(y[1], h, _A61, k0[1], _A62, k1[1], _A63, k2[1], _A64, k3[1], _A65, k4[1]),
+                 _lc5(y[2], h, _A61, k0[2], _A62, k1[2], _A63, k2[2], _A64, k3[2], _A65, k4[2]),
+                 _lc5(y[3], h, _A61, k0[3], _A62, k1[3], _A63, k2[3], _A64, k3[3], _A65, k4[3]))
+            ts = t + 1.0 * h
+            lx, ly = px + vx * ts, py + vy * ts
+            k5 = _f(z, lx, ly, F, POW_INTEGER)
+            # 5th-order solution (b_2 = 0); the 7th stage is evaluated at it (FSAL).
+            z = (_lc5(y[0], h, _B1, k0[0], _B3, k2[0], _B4, k3[0], _B5, k4[0], _B6, k5[0]),
+                 _lc5(y[1], h, _B1, k0[1], _B3, k2[1], _B4, k3[1], _B5, k4[1], _B6, k5[1]),
+                 _lc5(y[2], h, _B1, k0[2], _B3, k2[2], _B4, k3[2], _B5, k4[2], _B6, k5[2]),
+                 _lc5(y[3], h, _B1, k0[3], _B3, k2[3], _B4, k3[3], _B5, k4[3], _B6, k5[3]))
+            k6 = _f(z, lx, ly, F, POW_INTEGER)
+            q0 = _error_ratio(_error_estimate(h, k0[0], k2[0], k3[0], k4[0], k5[0], k6[0]), y[0], z[0], rtol, atol)
+            q1 = _error_ratio(_error_estimate(h, k0[1], k2[1], k3[1], k4[1], k5[1], k6[1]), y[1], z[1], rtol, atol)
+            q2 = _error_ratio(_error_estimate(h, k0[2], k2[2], k3[2], k4[2], k5[2], k6[2]), y[2], z[2], rtol, atol)
+            q3 = _error_ratio(_error_estimate(h, k0[3], k2[3], k3[3], k4[3], k5[3], k6[3]), y[3], z[3], rtol, atol)
+            YS[i, 0, s], YS[i, 1, s], YS[i, 2, s], YS[i, 3, s] = z
+            YS[i, 4, s], YS[i, 5, s], YS[i, 6, s], YS[i, 7, s] = k6
+            YS[i, 8, s] = max(max(q0, q1), max(q2, q3))
+
+
+@numba.njit(inline="always")
+def _first_stages_registers(Y, K0, L, tau, hs, fresh, b0, b1, F):
+    """``K0 = f(Y)`` at the interval's start, as the stage-major path computes it, for the slots
+    ``b0 .. b1`` marked ``fresh`` (vectorised when the range is long)."""
+    for i in range(Y.shape[0]):
+        for s in range(b0, b1):
+            if fresh[s]:
+                ts = tau[s] + 0.0 * hs[s]
+                K0[i, 0, s], K0[i, 1, s], K0[i, 2, s], K0[i, 3, s] = _f(
+                    (Y[i, 0, s], Y[i, 1, s], Y[i, 2, s], Y[i, 3, s]), L[0, 0, s] + L[2, 0, s] * ts,
+                    L[1, 0, s] + L[3, 0, s] * ts, F, POW_INTEGER)
+
+
 @numba.njit(inline="always")
 def _comb1(o, y, h, nb, a0, k0):
-    for c in range(4):
-        for i in range(y.shape[1]):
+    for i in range(y.shape[0]):
+        for c in range(4):
             for b in range(nb):
-                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b])
+                o[i, c, b] = _lc1(y[i, c, b], h[b], a0, k0[i, c, b])
 
 
 @numba.njit(inline="always")
 def _comb2(o, y, h, nb, a0, k0, a1, k1):
-    for c in range(4):
-        for i in range(y.shape[1]):
+    for i in range(y.shape[0]):
+        for c in range(4):
             for b in range(nb):
-                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b] + a1 * k1[c, i, b])
+                o[i, c, b] = _lc2(y[i, c, b], h[b], a0, k0[i, c, b], a1, k1[i, c, b])
 
 
 @numba.njit(inline="always")
 def _comb3(o, y, h, nb, a0, k0, a1, k1, a2, k2):
-    for c in range(4):
-        for i in range(y.shape[1]):
+    for i in range(y.shape[0]):
+        for c in range(4):
             for b in range(nb):
-                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b] + a1 * k1[c, i, b] + a2 * k2[c, i, b])
+                o[i, c, b] = _lc3(y[i, c, b], h[b], a0, k0[i, c, b], a1, k1[i, c, b], a2, k2[i, c, b])
 
 
 @numba.njit(inline="always")
 def _comb4(o, y, h, nb, a0, k0, a1, k1, a2, k2, a3, k3):
-    for c in range(4):
-        for i in range(y.shape[1]):
+    for i in range(y.shape[0]):
+        for c in range(4):
             for b in range(nb):
-                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b] + a1 * k1[c, i, b] + a2 * k2[c, i, b]
-                                                  + a3 * k3[c, i, b])
+                o[i, c, b] = _lc4(y[i, c, b], h[b], a0, k0[i, c, b], a1, k1[i, c, b], a2, k2[i, c, b],
+                                  a3, k3[i, c, b])
 
 
 @numba.njit(inline="always")
 def _comb5(o, y, h, nb, a0, k0, a1, k1, a2, k2, a3, k3, a4, k4):
-    for c in range(4):
-        for i in range(y.shape[1]):
+    for i in range(y.shape[0]):
+        for c in range(4):
             for b in range(nb):
-                o[c, i, b] = y[c, i, b] + h[b] * (a0 * k0[c, i, b] + a1 * k1[c, i, b] + a2 * k2[c, i, b]
-                                                  + a3 * k3[c, i, b] + a4 * k4[c, i, b])
+                o[i, c, b] = _lc5(y[i, c, b], h[b], a0, k0[i, c, b], a1, k1[i, c, b], a2, k2[i, c, b],
+                                  a3, k3[i, c, b], a4, k4[i, c, b])
 
 
 @numba.njit(inline="always")
-def _stage_leader(lx, ly, lpos, lvel, start, tau, hs, c, nb):
-    for j in range(lpos.shape[1]):
-        for b in range(nb):
+def _stage_leader(lx, ly, L, tau, hs, c, b0, b1):
+    """Leader positions at the stage time ``tau + c h`` of slots ``b0 .. b1``."""
+    for j in range(L.shape[1]):
+        for b in range(b0, b1):
             ts = tau[b] + c * hs[b]
-            lx[j, b] = lpos[0, j, start + b] + lvel[0, j, start + b] * ts
-            ly[j, b] = lpos[1, j, start + b] + lvel[1, j, start + b] * ts
-
-
-@numba.njit(inline="always")
-def _block_size(B):
-    return max(8, min(_BLOCK, B))
+            lx[j, b] = L[0, j, b] + L[2, j, b] * ts
+            ly[j, b] = L[1, j, b] + L[3, j, b] * ts
 
 
 @_jit
-def _integrate(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
-               rtol, atol, max_substeps, status, substeps):
-    B = fol.shape[2]
-    block = _block_size(B)
-    _integrate_blocks(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
-                      rtol, atol, max_substeps, status, substeps, 0, (B + block - 1) // block)
+def _step_stages(Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P):
+    """Stage-major: each stage is one pass over every follower of every slot, so the consensus
+    coupling and several leaders see all followers' stage values. ``KS`` holds stages 2-6."""
+    k1, k2, k3, k4, k5 = KS[0], KS[1], KS[2], KS[3], KS[4]
+    _comb1(YS, Y, hs, nb, _A21, K0)
+    _stage_leader(lx, ly, L, tau, hs, _C2, 0, nb)
+    _rhs(YS, lx, ly, k1, 0, 0, nb, P)
+    _comb2(YS, Y, hs, nb, _A31, K0, _A32, k1)
+    _stage_leader(lx, ly, L, tau, hs, _C3, 0, nb)
+    _rhs(YS, lx, ly, k2, 0, 0, nb, P)
+    _comb3(YS, Y, hs, nb, _A41, K0, _A42, k1, _A43, k2)
+    _stage_leader(lx, ly, L, tau, hs, _C4, 0, nb)
+    _rhs(YS, lx, ly, k3, 0, 0, nb, P)
+    _comb4(YS, Y, hs, nb, _A51, K0, _A52, k1, _A53, k2, _A54, k3)
+    _stage_leader(lx, ly, L, tau, hs, _C5, 0, nb)
+    _rhs(YS, lx, ly, k4, 0, 0, nb, P)
+    _comb5(YS, Y, hs, nb, _A61, K0, _A62, k1, _A63, k2, _A64, k3, _A65, k4)
+    _stage_leader(lx, ly, L, tau, hs, 1.0, 0, nb)
+    _rhs(YS, lx, ly, k5, 0, 0, nb, P)
+    # 5th-order solution (b_2 = 0); the 7th stage is evaluated at it (FSAL), into rows 4-7.
+    _comb5(YS, Y, hs, nb, _B1, K0, _B3, k2, _B4, k3, _B5, k4, _B6, k5)
+    _rhs(YS, lx, ly, YS, 4, 0, nb, P)
+    rtol, atol = P.rtol, P.atol
+    for i in range(Y.shape[0]):
+        for b in range(nb):
+            YS[i, 8, b] = max(max(_error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, 0, b, rtol, atol),
+                                  _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, 1, b, rtol, atol)),
+                              max(_error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, 2, b, rtol, atol),
+                                  _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, 3, b, rtol, atol)))
+
+
+@numba.njit(inline="always")
+def _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, c, b, rtol, atol):
+    """The stage-major path's error ratio of component ``c`` of follower ``i`` in slot ``b``."""
+    e = _error_estimate(hs[b], K0[i, c, b], k2[i, c, b], k3[i, c, b], k4[i, c, b], k5[i, c, b], YS[i, 4 + c, b])
+    return _error_ratio(e, Y[i, c, b], YS[i, c, b], rtol, atol)
+
+
+# ------------------------------------------------------------------ scheduling lanes on slots
+@_jit
+def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, lo, hi):
+    """Lanes ``lo .. hi`` over one interval. ``_BLOCK`` slots are integrated together; a lane that
+    finishes its interval hands its slot to the next waiting lane at once, so a lane that needs
+    many substeps (a close pass) holds back no other. A lane's arithmetic is the same whichever
+    slot it is in and whatever shares the block."""
+    N, M, W = fol.shape[1], lpos.shape[1], _BLOCK
+    registers = not P.coupled and M == 1 and P.power_mode == POW_INTEGER
+    F, rtol, atol = _force(P), P.rtol, P.atol
+    Y = np.empty((N, 4, W))
+    K0 = np.empty((N, 4, W))
+    YS = np.empty((N, _YS_ROWS, W))
+    KS = np.empty((0 if registers else 5, N, 4, W))
+    L = np.empty((4, M, W))
+    lx = np.empty((M, W))
+    ly = np.empty((M, W))
+    tau = np.empty(W)
+    hs = np.empty(W)
+    hl = np.empty(W)
+    err = np.empty(W)
+    fac = np.empty(W)
+    count = np.empty(W, dtype=np.int64)
+    lane = np.empty(W, dtype=np.int64)
+    done = np.zeros(W, dtype=np.bool_)
+    fresh = np.zeros(W, dtype=np.bool_)  # refilled slots whose first stage is still to compute
+    nb = 0
+    waiting = lo
+    while nb < W and waiting < hi:  # the first lanes fill the slots; their first stage in one pass
+        _load_lane(fol, lpos, lvel, dt, h, Y, L, tau, hs, hl, count, lane, done, nb, waiting)
+        nb += 1
+        waiting += 1
+    _stage_leader(lx, ly, L, tau, hs, 0.0, 0, nb)
+    _rhs(Y, lx, ly, K0, 0, 0, nb, P)
+    while nb > 0:
+        for s in range(nb):
+            hs[s] = min(hl[s], dt - tau[s])
+        if registers:
+            _step_registers(Y, K0, YS, L, tau, hs, nb, F, rtol, atol)
+        else:
+            _step_stages(Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P)
+        for s in range(nb):
+            err[s] = 0.0
+        for i in range(N):
+            for s in range(nb):
+                err[s] = max(err[s], YS[i, 8, s])
+        for s in range(nb):
+            fac[s] = _step_factor(err[s])
+        for i in range(N):
+            for c in range(4):
+                for s in range(nb):
+                    if err[s] <= 1.0:  # accepted
+                        Y[i, c, s] = YS[i, c, s]
+                        K0[i, c, s] = YS[i, 4 + c, s]
+        for s in range(nb):
+            count[s] += 1
+            b = lane[s]
+            if err[s] <= 1.0:
+                finished = hs[s] >= dt - tau[s]
+                tau[s] = dt if finished else tau[s] + hs[s]
+                # A last step shortened to hit the interval end says nothing against hl.
+                hl[s] = max(hl[s], hs[s] * fac[s]) if finished else hs[s] * fac[s]
+                if finished:
+                    for i in range(N):
+                        for c in range(4):
+                            fol[c, i, b] = Y[i, c, s]
+                    h[b] = min(hl[s], dt)
+                    substeps[b] = count[s]
+                    done[s] = True
+                    continue
+            else:
+                hl[s] = hs[s] * fac[s]
+            if hl[s] < MIN_STEP_FRACTION * dt or count[s] >= max_substeps:
+                status[b] = STATUS_FAILED  # the lane keeps its start-of-interval state and h
+                substeps[b] = count[s]
+                done[s] = True
+        s = 0
+        n_fresh = 0
+        while s < nb:  # refill finished slots from the waiting lanes, or close the gaps
+            if not done[s]:
+                s += 1
+            elif waiting < hi:
+                _load_lane(fol, lpos, lvel, dt, h, Y, L, tau, hs, hl, count, lane, done, s, waiting)
+                fresh[s] = True
+                n_fresh += 1
+                waiting += 1
+                s += 1
+            else:
+                nb -= 1
+                if s < nb:  # move the last slot here (it may be finished too: look again)
+                    _move_slot(Y, K0, L, tau, hl, count, lane, done, nb, s)
+        if n_fresh > 0:
+            # One vector pass over all slots costs about as much as a few slots one by one.
+            whole = n_fresh * _FRESH_PASS >= nb
+            if registers and whole:
+                _first_stages_registers(Y, K0, L, tau, hs, fresh, 0, nb, F)
+            elif whole:  # into a free stage array, then only the fresh slots' values
+                _stage_leader(lx, ly, L, tau, hs, 0.0, 0, nb)
+                _rhs(Y, lx, ly, KS[0], 0, 0, nb, P)
+                for i in range(N):
+                    for c in range(4):
+                        for s in range(nb):
+                            if fresh[s]:
+                                K0[i, c, s] = KS[0, i, c, s]
+            else:
+                for s in range(nb):
+                    if fresh[s] and registers:
+                        _first_stages_registers(Y, K0, L, tau, hs, fresh, s, s + 1, F)
+                    elif fresh[s]:
+                        _stage_leader(lx, ly, L, tau, hs, 0.0, s, s + 1)
+                        _rhs(Y, lx, ly, K0, 0, s, s + 1, P)
+            for s in range(nb):
+                fresh[s] = False
+
+
+@numba.njit(inline="always")
+def _load_lane(fol, lpos, lvel, dt, h, Y, L, tau, hs, hl, count, lane, done, s, b):
+    """Lane ``b`` into slot ``s``, at the start of its interval."""
+    for i in range(fol.shape[1]):
+        for c in range(4):
+            Y[i, c, s] = fol[c, i, b]
+    for j in range(lpos.shape[1]):
+        for c in range(2):
+            L[c, j, s] = lpos[c, j, b]
+            L[2 + c, j, s] = lvel[c, j, b]
+    tau[s] = 0.0
+    hs[s] = 0.0  # read (times 0) by the first stage's leader position
+    hl[s] = min(h[b], dt)
+    count[s] = 0
+    lane[s] = b
+    done[s] = False
+
+
+@numba.njit(inline="always")
+def _move_slot(Y, K0, L, tau, hl, count, lane, done, src, dst):
+    for i in range(Y.shape[0]):
+        for c in range(4):
+            Y[i, c, dst] = Y[i, c, src]
+            K0[i, c, dst] = K0[i, c, src]
+    for c in range(4):
+        for j in range(L.shape[1]):
+            L[c, j, dst] = L[c, j, src]
+    tau[dst], hl[dst], count[dst], lane[dst], done[dst] = tau[src], hl[src], count[src], lane[src], done[src]
+
+
+@_jit
+def _integrate(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps):
+    _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 0, fol.shape[2])
 
 
 @numba.njit(cache=True, error_model="numpy", nogil=True, parallel=True)
-def _integrate_threads(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
-                       rtol, atol, max_substeps, status, substeps, chunks):
-    """The same blocks as :func:`_integrate`, shared among threads: each block's arithmetic is
-    unchanged, so the result is bit-identical to the serial one."""
+def _integrate_threads(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, chunks):
+    """:func:`_integrate` with the lanes split into ``chunks`` ranges shared among threads: a
+    lane's arithmetic is unchanged, so the result is bit-identical to the serial one."""
     B = fol.shape[2]
-    block = _block_size(B)
-    n_blocks = (B + block - 1) // block
-    per = (n_blocks + chunks - 1) // chunks
+    per = (B + chunks - 1) // chunks
     for c in numba.prange(chunks):
-        _integrate_blocks(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
-                          rtol, atol, max_substeps, status, substeps, c * per, min(n_blocks, (c + 1) * per))
-
-
-@_jit
-def _integrate_blocks(fol, lpos, lvel, dt, h, A, k, mode, n, alpha, lap, cp, cv, coupled,
-                      rtol, atol, max_substeps, status, substeps, first, last):
-    """Blocks ``first .. last`` of lanes, each integrated over the interval with its own work arrays."""
-    N = fol.shape[1]
-    B = fol.shape[2]
-    block = _block_size(B)
-    K = np.empty((7, 4, N, block))
-    k0, k1, k2, k3, k4, k5, k6 = K[0], K[1], K[2], K[3], K[4], K[5], K[6]
-    y = np.empty((4, N, block))
-    ys = np.empty((4, N, block))
-    lx = np.empty((lpos.shape[1], block))
-    ly = np.empty((lpos.shape[1], block))
-    tau = np.empty(block)
-    hs = np.empty(block)
-    hl = np.empty(block)
-    err = np.empty(block)
-    accept = np.empty(block, dtype=np.bool_)
-    active = np.empty(block, dtype=np.bool_)
-    count = np.empty(block, dtype=np.int64)
-    for start in range(first * block, min(B, last * block), block):
-        nb = min(block, B - start)
-        for c in range(4):
-            for i in range(N):
-                for b in range(nb):
-                    y[c, i, b] = fol[c, i, start + b]
-        for b in range(nb):
-            tau[b] = 0.0
-            hs[b] = 0.0  # read (times 0) by the first leader position below: never leave it unset
-            hl[b] = min(h[start + b], dt)
-            active[b] = True
-            count[b] = 0
-        _stage_leader(lx, ly, lpos, lvel, start, tau, hs, 0.0, nb)
-        _rhs(y, lx, ly, k0, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
-        n_active = nb
-        while n_active > 0:
-            for b in range(nb):
-                hs[b] = min(hl[b], dt - tau[b]) if active[b] else 0.0
-            _comb1(ys, y, hs, nb, _A21, k0)
-            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, _C2, nb)
-            _rhs(ys, lx, ly, k1, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
-            _comb2(ys, y, hs, nb, _A31, k0, _A32, k1)
-            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, _C3, nb)
-            _rhs(ys, lx, ly, k2, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
-            _comb3(ys, y, hs, nb, _A41, k0, _A42, k1, _A43, k2)
-            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, _C4, nb)
-            _rhs(ys, lx, ly, k3, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
-            _comb4(ys, y, hs, nb, _A51, k0, _A52, k1, _A53, k2, _A54, k3)
-            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, _C5, nb)
-            _rhs(ys, lx, ly, k4, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
-            _comb5(ys, y, hs, nb, _A61, k0, _A62, k1, _A63, k2, _A64, k3, _A65, k4)
-            _stage_leader(lx, ly, lpos, lvel, start, tau, hs, 1.0, nb)
-            _rhs(ys, lx, ly, k5, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
-            # 5th-order solution (b_2 = 0); the 7th stage is evaluated at it (FSAL).
-            _comb5(ys, y, hs, nb, _B1, k0, _B3, k2, _B4, k3, _B5, k4, _B6, k5)
-            _rhs(ys, lx, ly, k6, nb, A, k, mode, n, alpha, lap, cp, cv, coupled)
-            for b in range(nb):
-                err[b] = 0.0
-            for c in range(4):
-                for i in range(N):
-                    for b in range(nb):
-                        e = abs(hs[b] * (_E1 * k0[c, i, b] + _E3 * k2[c, i, b] + _E4 * k3[c, i, b]
-                                         + _E5 * k4[c, i, b] + _E6 * k5[c, i, b] + _E7 * k6[c, i, b]))
-                        yn = ys[c, i, b]
-                        q = e / (atol + rtol * max(abs(y[c, i, b]), abs(yn)))
-                        bad = not (q < np.inf) or not (abs(yn) < np.inf)
-                        err[b] = max(err[b], np.inf if bad else q)
-            for b in range(nb):
-                accept[b] = active[b] and err[b] <= 1.0
-            for c in range(4):
-                for i in range(N):
-                    for b in range(nb):
-                        if accept[b]:
-                            y[c, i, b] = ys[c, i, b]
-                            k0[c, i, b] = k6[c, i, b]
-            for b in range(nb):
-                if not active[b]:
-                    continue
-                q = err[b]
-                count[b] += 1
-                if accept[b]:
-                    finished = hs[b] >= dt - tau[b]
-                    tau[b] = dt if finished else tau[b] + hs[b]
-                    fac = min(5.0, max(0.2, 0.9 / math.sqrt(math.sqrt(max(q, 1e-300)))))
-                    # A last step shortened to hit the interval end says nothing against hl.
-                    hl[b] = max(hl[b], hs[b] * fac) if finished else hs[b] * fac
-                    if finished:
-                        active[b] = False
-                        n_active -= 1
-                        continue
-                else:
-                    hl[b] = hs[b] * max(0.2, 0.9 / math.sqrt(math.sqrt(q)))
-                if hl[b] < 1e-13 * dt or count[b] >= max_substeps:
-                    status[start + b] = STATUS_FAILED
-                    active[b] = False
-                    n_active -= 1
-                    for c in range(4):
-                        for i in range(N):
-                            y[c, i, b] = fol[c, i, start + b]
-        for c in range(4):
-            for i in range(N):
-                for b in range(nb):
-                    fol[c, i, start + b] = y[c, i, b]
-        for b in range(nb):
-            if status[start + b] == STATUS_OK:
-                h[start + b] = min(hl[b], dt)
-            substeps[start + b] = count[b]
+        if c * per < B:
+            _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, c * per,
+                             min(B, (c + 1) * per))
 
 
 @_jit
 def integrate_into(fol, leader_pos, leader_vel, dt, h, kargs, status, substeps, max_substeps=200_000):
-    """Compiled entry for callers inside numba: ``kargs`` from :func:`kernel_args`."""
-    _integrate(fol, leader_pos, leader_vel, dt, h, kargs[0], kargs[1], kargs[2], kargs[3], kargs[4],
-               kargs[5], kargs[6], kargs[7], kargs[8], kargs[9], kargs[10], max_substeps, status,
-               substeps)
+    """Compiled entry for callers inside numba: ``leader_pos, leader_vel`` ``(2, M, B)`` and
+    ``kargs`` a :class:`KernelParams` from :func:`kernel_args`; see :func:`integrate_interval`."""
+    _integrate(fol, leader_pos, leader_vel, dt, h, kargs, max_substeps, status, substeps)
 
 
 def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.ndarray, dt: float,
-                       h: np.ndarray, args: tuple, max_substeps: int = 200_000,
+                       h: np.ndarray, args: KernelParams, max_substeps: int = 200_000,
                        threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Advance every lane by one control interval, in place.
 
@@ -331,10 +580,11 @@ def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.n
         leader_vel: the leader velocities held over the interval, shaped like ``leader_pos``.
         dt: interval length.
         h: ``(B,)`` suggested substep per lane; updated.
-        args: from :func:`kernel_args`.
+        args: a :class:`KernelParams` from :func:`kernel_args`.
         max_substeps: substeps (accepted plus rejected) after which a lane fails.
         threads: share the lane blocks among this many threads (opt-in: with the other core busy,
-            threads only add overhead). The result is bit-identical to ``threads=1``.
+            threads only add overhead). The result is bit-identical to ``threads=1``. numba's
+            process-wide thread count is restored afterwards.
 
     Returns:
         ``(status, substeps)``: per lane, ``STATUS_OK`` or ``STATUS_FAILED`` (a failed lane is left
@@ -347,36 +597,40 @@ def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.n
     status = np.zeros(B, dtype=np.int8)
     substeps = np.zeros(B, dtype=np.int64)
     if threads > 1 and B > _BLOCK:
+        saved = numba.get_num_threads()
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        _integrate_threads(fol, leader_pos, leader_vel, float(dt), h, *args, max_substeps, status, substeps,
-                           4 * threads)
+        try:
+            _integrate_threads(fol, leader_pos, leader_vel, float(dt), h, args, max_substeps, status, substeps,
+                               4 * threads)
+        finally:
+            numba.set_num_threads(saved)
     else:
-        _integrate(fol, leader_pos, leader_vel, float(dt), h, *args, max_substeps, status, substeps)
+        _integrate(fol, leader_pos, leader_vel, float(dt), h, args, max_substeps, status, substeps)
     return status, substeps
 
 
-def kernel_args(physics, n_followers: int, rtol: float, atol: float) -> tuple:
-    """The kernel's parameter tuple for a :class:`~confine_env.params.Physics`."""
+def kernel_args(physics, n_followers: int, rtol: float, atol: float) -> KernelParams:
+    """The kernel's parameters for a :class:`~confine_env.params.Physics` and N followers."""
     mode, n = power_mode(physics.alpha)
-    lap = physics.laplacian(n_followers)
-    return (float(physics.A), float(physics.k), mode, n, float(physics.alpha), lap,
-            float(physics.consensus_position_gain), float(physics.consensus_velocity_gain),
-            bool(physics.coupled), float(rtol), float(atol))
+    return KernelParams(A=float(physics.A), k=float(physics.k), power_mode=mode, power_n=n,
+                        alpha=float(physics.alpha), laplacian=physics.laplacian(n_followers),
+                        consensus_position_gain=float(physics.consensus_position_gain),
+                        consensus_velocity_gain=float(physics.consensus_velocity_gain),
+                        coupled=bool(physics.coupled), rtol=float(rtol), atol=float(atol))
 
 
 @_jit
-def _derivative(y, lpos, out, A, k, mode, n, alpha, lap, cp, cv, coupled):
-    B = y.shape[2]
-    _rhs(y, lpos[0], lpos[1], out, B, A, k, mode, n, alpha, lap, cp, cv, coupled)  # lpos: (2, M, B)
+def _derivative(y, lpos, out, P):
+    _rhs(y, lpos[0], lpos[1], out, 0, 0, y.shape[2], P)  # lpos: (2, M, B)
 
 
-def follower_derivative(fol: np.ndarray, leader_pos: np.ndarray, args: tuple) -> np.ndarray:
+def follower_derivative(fol: np.ndarray, leader_pos: np.ndarray, args: KernelParams) -> np.ndarray:
     """``d fol / dt`` of eq:MainSys for ``fol`` ``(4, N, B)`` and leader positions ``(2, B)`` or
     ``(2, M, B)``."""
-    fol = np.ascontiguousarray(fol, dtype=float)
-    out = np.empty_like(fol)
+    y = np.ascontiguousarray(np.asarray(fol, dtype=float).transpose(1, 0, 2))  # the kernel's [i, c, b]
+    out = np.empty_like(y)
     lpos = np.asarray(leader_pos, dtype=float)
     if lpos.ndim == 2:
         lpos = lpos[:, None, :]
-    _derivative(fol, np.ascontiguousarray(lpos), out, *args[:9])
-    return out
+    _derivative(y, np.ascontiguousarray(lpos), out, args)
+    return np.ascontiguousarray(out.transpose(1, 0, 2))

@@ -1,36 +1,115 @@
-"""Observation encodings: pure functions of the batched state, and their spaces.
+"""Observation encodings: compiled functions of the batched state, and the spaces they fill.
 
-The layout (``D = 6 + 4 N`` float32 entries, all relative to the target and normalised) is
-specified once, in the Observation Space table of :class:`confine_env.env.ConfineEnv`: leader
-position (/ R), target velocity and last leader velocity (/ leader_max_speed), then per follower
-its position (/ R) and velocity (/ ``velocity_scale``), clipped to the documented bounds. There is
-deliberately no clock: the task is the same at every time, so a policy trained on short horizons
-transfers to long ones. ``encoding="sorted"`` lists the followers by decreasing distance from the
-target, which makes the observation invariant to follower labels.
+Every env's observation comes from here: the single env is agent 0 of one leader, the vector
+env stacks lanes, and the multi-leader env gives each leader its own view. Agent ``j``'s
+observation (``D = 6 + 4 (M - 1) + 4 N`` float32 entries, all relative to the target and
+normalised) is
+
+| entries | what | bound |
+|---|---|---|
+| 0, 1 | own position minus target, / R | 10 |
+| 2, 3 | target velocity gamma'(t/T) / T, / leader_max_speed | 10 |
+| 4, 5 | own velocity applied in the last step, / leader_max_speed | 1 |
+| 6 + 4m, 7 + 4m | other leader m (cyclic order j+1, j+2, ... mod M): position minus target, / R | 10 |
+| 8 + 4m, 9 + 4m | other leader m: last velocity, / leader_max_speed | 1 |
+| F + 4i, F + 1 + 4i | follower i position minus target, / R (``F = 6 + 4 (M - 1)``) | 10 |
+| F + 2 + 4i, F + 3 + 4i | follower i velocity, / velocity_scale | 10 |
+
+With one leader this is the single env's ``6 + 4 N`` layout. Each entry is clipped to the bound
+its space declares (:func:`observation_bounds`). The cyclic order makes the observation the same
+function for every agent, so one shared policy serves them all. The global ``state`` (for
+centralised critics) is every leader's position and velocity in label order, the target
+velocity, then the followers.
+
+There is deliberately no clock: the task is the same at every time, so a policy trained on short
+horizons transfers to long ones. ``encoding="sorted"`` lists the followers by decreasing distance
+from the target, which makes the observation invariant to follower labels.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["ENCODINGS", "OBS_CLIP", "observation_size", "observation_space", "encode", "encode_into"]
+__all__ = [
+    "ENCODINGS",
+    "POSITION_BOUND",
+    "LEADER_VELOCITY_BOUND",
+    "ObservationScales",
+    "observation_size",
+    "state_size",
+    "observation_bounds",
+    "state_bounds",
+    "observation_space",
+    "state_space",
+    "observation_scales",
+    "encode_agents_into",
+    "encode_state_into",
+]
 
 ENCODINGS = ("plain", "sorted")
-OBS_CLIP = 10.0
-_HEAD = 6
+POSITION_BOUND = 10.0  # positions / R, target and follower velocities
+LEADER_VELOCITY_BOUND = 1.0  # leader velocities / leader_max_speed: the action box
+_HEAD = 6  # own position, target velocity, own velocity
+_PER_LEADER = 4
+_PER_FOLLOWER = 4
 
 
-def observation_size(n_followers: int) -> int:
-    return _HEAD + 4 * n_followers
+class ObservationScales(NamedTuple):
+    """Normalisers of the encoders (a named tuple, so compiled code reads it by name)."""
+
+    inv_R: float  # 1 / R
+    inv_speed: float  # 1 / leader_max_speed
+    inv_velocity: float  # 1 / velocity_scale
+    sort: bool  # followers by decreasing distance from the target
 
 
-def observation_space(n_followers: int) -> spaces.Box:
-    high = np.full(observation_size(n_followers), OBS_CLIP, dtype=np.float32)
-    high[4:6] = 1.0
-    low = -high
-    return spaces.Box(low, high, dtype=np.float32)
+def observation_scales(scenario, encoding: str = "plain") -> ObservationScales:
+    """The encoders' constants for ``scenario``."""
+    if encoding not in ENCODINGS:
+        raise ValueError(f"observation_encoding must be one of {ENCODINGS}, got {encoding!r}")
+    return ObservationScales(1.0 / scenario.physics.R, 1.0 / scenario.leader_max_speed,
+                             1.0 / scenario.velocity_scale, encoding == "sorted")
+
+
+def observation_size(n_followers: int, n_leaders: int = 1) -> int:
+    return _HEAD + _PER_LEADER * (n_leaders - 1) + _PER_FOLLOWER * n_followers
+
+
+def state_size(n_followers: int, n_leaders: int) -> int:
+    return _PER_LEADER * n_leaders + 2 + _PER_FOLLOWER * n_followers
+
+
+def _leader_bounds(n: int) -> np.ndarray:
+    return np.tile([POSITION_BOUND, POSITION_BOUND, LEADER_VELOCITY_BOUND, LEADER_VELOCITY_BOUND], n)
+
+
+def observation_bounds(n_followers: int, n_leaders: int = 1) -> np.ndarray:
+    """The upper bound of every observation entry (the lower bound is its negative), float32."""
+    own = [POSITION_BOUND, POSITION_BOUND, POSITION_BOUND, POSITION_BOUND,
+           LEADER_VELOCITY_BOUND, LEADER_VELOCITY_BOUND]
+    parts = [own, _leader_bounds(n_leaders - 1), np.full(_PER_FOLLOWER * n_followers, POSITION_BOUND)]
+    return np.concatenate(parts).astype(np.float32)
+
+
+def state_bounds(n_followers: int, n_leaders: int) -> np.ndarray:
+    """The upper bound of every state entry, float32."""
+    parts = [_leader_bounds(n_leaders), [POSITION_BOUND, POSITION_BOUND],
+             np.full(_PER_FOLLOWER * n_followers, POSITION_BOUND)]
+    return np.concatenate(parts).astype(np.float32)
+
+
+def observation_space(n_followers: int, n_leaders: int = 1) -> spaces.Box:
+    high = observation_bounds(n_followers, n_leaders)
+    return spaces.Box(-high, high, dtype=np.float32)
+
+
+def state_space(n_followers: int, n_leaders: int) -> spaces.Box:
+    high = state_bounds(n_followers, n_leaders)
+    return spaces.Box(-high, high, dtype=np.float32)
 
 
 @numba.njit(inline="always")
@@ -39,44 +118,68 @@ def _clip(x, bound):
     return min(bound, max(-bound, x)) if x == x else 0.0
 
 
-@numba.njit(cache=True, nogil=True)
-def encode_into(fol, leader, leader_vel, target, target_vel, inv_r, inv_u, inv_v, sort, out):
-    """Write the observations ``(B, D)`` into ``out`` (float32)."""
+@numba.njit(inline="always")
+def _put_leader(out, k, leader, leader_vel, target, j, b, s):
+    out[k] = _clip((leader[0, j, b] - target[0, b]) * s.inv_R, POSITION_BOUND)
+    out[k + 1] = _clip((leader[1, j, b] - target[1, b]) * s.inv_R, POSITION_BOUND)
+    out[k + 2] = _clip(leader_vel[0, j, b] * s.inv_speed, LEADER_VELOCITY_BOUND)
+    out[k + 3] = _clip(leader_vel[1, j, b] * s.inv_speed, LEADER_VELOCITY_BOUND)
+
+
+@numba.njit(inline="always")
+def _put_followers(out, k, fol, target, b, s, order, key):
     N = fol.shape[1]
+    for i in range(N):
+        dx = fol[0, i, b] - target[0, b]
+        dy = fol[1, i, b] - target[1, b]
+        key[i] = -(dx * dx + dy * dy)
+        order[i] = i
+    if s.sort:
+        order[:] = np.argsort(key, kind="mergesort")  # stable: ties keep label order
+    for slot in range(N):
+        i = order[slot]
+        o = k + _PER_FOLLOWER * slot
+        out[o] = _clip((fol[0, i, b] - target[0, b]) * s.inv_R, POSITION_BOUND)
+        out[o + 1] = _clip((fol[1, i, b] - target[1, b]) * s.inv_R, POSITION_BOUND)
+        out[o + 2] = _clip(fol[2, i, b] * s.inv_velocity, POSITION_BOUND)
+        out[o + 3] = _clip(fol[3, i, b] * s.inv_velocity, POSITION_BOUND)
+
+
+@numba.njit(cache=True, nogil=True)
+def encode_agents_into(fol, leader, leader_vel, target, target_vel, scales, out):
+    """Every agent's observation: ``out[b, j]`` (float32, ``(B, M, D)``) from ``fol (4, N, B)``,
+    ``leader, leader_vel (2, M, B)`` and ``target, target_vel (2, B)``."""
+    N = fol.shape[1]
+    M = leader.shape[1]
     order = np.empty(N, dtype=np.int64)
-    dist2 = np.empty(N)
+    key = np.empty(N)
     for b in range(fol.shape[2]):
-        out[b, 0] = _clip((leader[0, b] - target[0, b]) * inv_r, OBS_CLIP)
-        out[b, 1] = _clip((leader[1, b] - target[1, b]) * inv_r, OBS_CLIP)
-        out[b, 2] = _clip(target_vel[0, b] * inv_u, OBS_CLIP)
-        out[b, 3] = _clip(target_vel[1, b] * inv_u, OBS_CLIP)
-        out[b, 4] = _clip(leader_vel[0, b] * inv_u, 1.0)
-        out[b, 5] = _clip(leader_vel[1, b] * inv_u, 1.0)
-        for i in range(N):
-            dx = fol[0, i, b] - target[0, b]
-            dy = fol[1, i, b] - target[1, b]
-            dist2[i] = -(dx * dx + dy * dy)
-            order[i] = i
-        if sort:
-            order[:] = np.argsort(dist2, kind="mergesort")  # stable: ties keep label order
-        for slot in range(N):
-            i = order[slot]
-            k = _HEAD + 4 * slot
-            out[b, k] = _clip((fol[0, i, b] - target[0, b]) * inv_r, OBS_CLIP)
-            out[b, k + 1] = _clip((fol[1, i, b] - target[1, b]) * inv_r, OBS_CLIP)
-            out[b, k + 2] = _clip(fol[2, i, b] * inv_v, OBS_CLIP)
-            out[b, k + 3] = _clip(fol[3, i, b] * inv_v, OBS_CLIP)
+        for j in range(M):
+            row = out[b, j]
+            row[0] = _clip((leader[0, j, b] - target[0, b]) * scales.inv_R, POSITION_BOUND)
+            row[1] = _clip((leader[1, j, b] - target[1, b]) * scales.inv_R, POSITION_BOUND)
+            row[2] = _clip(target_vel[0, b] * scales.inv_speed, POSITION_BOUND)
+            row[3] = _clip(target_vel[1, b] * scales.inv_speed, POSITION_BOUND)
+            row[4] = _clip(leader_vel[0, j, b] * scales.inv_speed, LEADER_VELOCITY_BOUND)
+            row[5] = _clip(leader_vel[1, j, b] * scales.inv_speed, LEADER_VELOCITY_BOUND)
+            for m in range(1, M):
+                _put_leader(row, _HEAD + _PER_LEADER * (m - 1), leader, leader_vel, target, (j + m) % M, b, scales)
+            _put_followers(row, _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales, order, key)
 
 
-def encoding_constants(scenario) -> tuple[float, float, float]:
-    """``(1/R, 1/leader_max_speed, 1/velocity_scale)``."""
-    return 1.0 / scenario.physics.R, 1.0 / scenario.leader_max_speed, 1.0 / scenario.velocity_scale
-
-
-def encode(fol, leader, leader_vel, target, target_vel, scenario, encoding: str = "plain") -> np.ndarray:
-    """Observations ``(B, D)`` from ``fol (4, N, B)`` and ``leader, leader_vel, target, target_vel (2, B)``."""
-    n, b = fol.shape[1], fol.shape[2]
-    out = np.empty((b, observation_size(n)), dtype=np.float32)
-    arrays = [np.ascontiguousarray(a, dtype=float) for a in (fol, leader, leader_vel, target, target_vel)]
-    encode_into(*arrays, *encoding_constants(scenario), encoding == "sorted", out)
-    return out
+@numba.njit(cache=True, nogil=True)
+def encode_state_into(fol, leader, leader_vel, target, target_vel, scales, out):
+    """The global state ``out[b]`` (float32, ``(B, S)``): every leader in label order, the target
+    velocity, then the followers (in label order unless ``scales.sort``)."""
+    N = fol.shape[1]
+    M = leader.shape[1]
+    order = np.empty(N, dtype=np.int64)
+    key = np.empty(N)
+    for b in range(fol.shape[2]):
+        row = out[b]
+        for j in range(M):
+            _put_leader(row, _PER_LEADER * j, leader, leader_vel, target, j, b, scales)
+        k = _PER_LEADER * M
+        row[k] = _clip(target_vel[0, b] * scales.inv_speed, POSITION_BOUND)
+        row[k + 1] = _clip(target_vel[1, b] * scales.inv_speed, POSITION_BOUND)
+        _put_followers(row, k + 2, fol, target, b, scales, order, key)

@@ -2,10 +2,10 @@
 
 ``p_l(t) = gamma(t/T) + rho [cos(d omega t + phi), sin(d omega t + phi)]`` (eq:xlylSolns with
 erratum 2 fixed), ``d = +1`` counter-clockwise as in eq:MainContr, ``d = -1`` clockwise as in
-eq:RedSys (PAPER-NOTES, erratum 1). Holding each velocity for ``dt``, the secant
+eq:RedSys (docs: notes on the paper, erratum 1). Holding each velocity for ``dt``, the secant
 ``(p_l(t_{k+1}) - p_l(t_k)) / dt`` puts the leader exactly on this path at every control
 instant. Between instants it moves on the chord, which dips ``rho (1 - cos(omega dt / 2))``
-inside the circle; the default ``rho = R / cos(omega dt / 2)`` (``Scenario.orbit_radius``) keeps
+inside the circle; the default ``rho = R / cos(omega dt / 2)`` (:func:`confine_env.params.orbit_radius`) keeps
 the whole chord at least R from the target, as the Definition demands.
 
 Used by :class:`agents.OpenLoopLeader` (the baseline policy) and by the env's residual mode.
@@ -17,14 +17,9 @@ import math
 
 import numpy as np
 
-from confine_env.params import Scenario
+from confine_env.params import Scenario, orbit_radius
 
-__all__ = ["orbit_radius", "open_loop_path", "open_loop_actions"]
-
-
-def orbit_radius(scenario: Scenario, omega: float) -> float:
-    """``R / cos(omega dt / 2)`` with a 1e-9 relative margin for rounding."""
-    return scenario.physics.R / math.cos(0.5 * omega * scenario.dt) * (1.0 + 1e-9)
+__all__ = ["open_loop_path", "open_loop_actions"]
 
 
 def open_loop_path(scenario: Scenario, t, omega: float, phase: float, direction: int, radius: float) -> np.ndarray:
@@ -51,7 +46,7 @@ def open_loop_actions(scenario: Scenario, omega: float | None = None, phase: flo
         phase = scenario.leader_start_phase
     if phase is None:
         raise ValueError("phase is required when the scenario's leader_start_phase is random (None)")
-    radius = orbit_radius(scenario, omega) if radius is None else float(radius)
+    radius = orbit_radius(scenario.physics.R, omega, scenario.dt) if radius is None else float(radius)
     if not (math.isfinite(radius) and radius > 0):
         raise ValueError(f"radius must be a finite number > 0, got {radius!r}")
     k = np.arange(scenario.max_steps + 1)

@@ -1,19 +1,24 @@
 """Frozen parameter dataclasses. Every parameter of the project is defined here, once.
 
+A :class:`Scenario` groups them by meaning: :class:`Physics` (eq:MainSys and the Remark), the
+timing and the leader, :class:`RewardOptions` (reward and episode end), :class:`Integrator`
+(error control) and :class:`Robot` (the experiment's robot, or ``None`` for the point mass).
+Every field is also a flat keyword of ``gym.make`` and :func:`confine_env.scenarios.make_scenario`.
 The table of defaults for each named preset lives in :mod:`confine_env.scenarios` (and is copied
-into the README); ``tests/test_params.py`` keeps both tables equal to these dataclasses.
+into the docs); ``tests/test_params.py`` keeps both tables equal to these dataclasses.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from confine_env.trajectories import Circle, Trajectory
 
-__all__ = ["Physics", "Scenario", "check_range", "named_graph"]
+__all__ = ["Physics", "Integrator", "RewardOptions", "Robot", "Scenario", "GRAPH_NAMES", "check_range", "as_finite",
+           "named_graph", "orbit_radius"]
 
 
 def check_range(name: str, value, low=None, high=None, *, low_open=False, high_open=False,
@@ -35,6 +40,22 @@ def check_range(name: str, value, low=None, high=None, *, low_open=False, high_o
         raise ValueError(f"{name} must be {kind} in {rng}, got {value!r}")
 
 
+def as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """``value`` as a float64 array of ``shape``; ``ValueError`` naming ``name`` otherwise."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a float array of shape {shape}, got {value!r}") from exc
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
+    return arr
+
+
+GRAPH_NAMES = ("none", "ring", "complete")
+
+
 def named_graph(name: str, n: int) -> tuple[tuple[int, int], ...]:
     """Edges of a named follower graph on ``n`` followers: ``"none"``, ``"ring"`` or ``"complete"``."""
     if name == "none":
@@ -43,7 +64,7 @@ def named_graph(name: str, n: int) -> tuple[tuple[int, int], ...]:
         return tuple((i, (i + 1) % n) for i in range(n)) if n > 2 else ((0, 1),) if n == 2 else ()
     if name == "complete":
         return tuple((i, j) for i in range(n) for j in range(i + 1, n))
-    raise ValueError(f"graph name must be none, ring or complete, got {name!r}")
+    raise ValueError(f"graph must be one of {GRAPH_NAMES} or edges ((i, j), ...), got {name!r}")
 
 
 @dataclass(frozen=True)
@@ -62,8 +83,9 @@ class Physics:
         consensus_position_gain: position coupling gain of the Remark [1 / time^2] (the Remark
             uses 1); 0 disables it.
         consensus_velocity_gain: velocity coupling gain ``gamma`` of the Remark [1 / time].
-        graph: undirected follower graph of the Remark as edges ``((i, j), ...)``; empty means no
-            coupling.
+        graph: undirected follower graph of the Remark: edges ``((i, j), ...)`` or a name in
+            ``GRAPH_NAMES`` (``"ring"``, ``"complete"``, ``"none"``), resolved for the scenario's N;
+            empty or ``"none"`` means no coupling.
     """
 
     A: float = 1.0
@@ -72,7 +94,7 @@ class Physics:
     R: float = 1.0
     consensus_position_gain: float = 0.0
     consensus_velocity_gain: float = 0.0
-    graph: tuple[tuple[int, int], ...] = ()
+    graph: tuple[tuple[int, int], ...] | str = ()
 
     def __post_init__(self) -> None:
         check_range("A", self.A, 0.0, None, low_open=True)
@@ -81,16 +103,26 @@ class Physics:
         check_range("R", self.R, 0.0, None, low_open=True)
         check_range("consensus_position_gain", self.consensus_position_gain, 0.0, None)
         check_range("consensus_velocity_gain", self.consensus_velocity_gain, 0.0, None)
-        edges = tuple(tuple(int(v) for v in e) for e in self.graph)
+        if isinstance(self.graph, str):
+            named_graph(self.graph, 0)  # validates the name
+            return
+        try:
+            edges = tuple(tuple(int(v) for v in e) for e in self.graph)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"graph must be one of {GRAPH_NAMES} or edges ((i, j), ...), got {self.graph!r}") from exc
         for e in edges:
             if len(e) != 2 or e[0] == e[1] or min(e) < 0:
                 raise ValueError(f"graph edges must be pairs (i, j) of distinct indices >= 0, got {e}")
         object.__setattr__(self, "graph", edges)
 
+    def edges(self, n_followers: int) -> tuple[tuple[int, int], ...]:
+        """The graph's edges on ``n_followers`` followers (a named graph resolved for that N)."""
+        return named_graph(self.graph, n_followers) if isinstance(self.graph, str) else self.graph
+
     def laplacian(self, n_followers: int) -> np.ndarray:
         """Graph Laplacian ``L`` of the Remark, shape ``(N, N)``."""
         lap = np.zeros((n_followers, n_followers))
-        for i, j in self.graph:
+        for i, j in self.edges(n_followers):
             if max(i, j) >= n_followers:
                 raise ValueError(f"graph edge {(i, j)} names a follower >= n_followers={n_followers}")
             if lap[i, j] == 0:
@@ -102,7 +134,7 @@ class Physics:
     @property
     def coupled(self) -> bool:
         """Whether the consensus term is active."""
-        return bool(self.graph) and (self.consensus_position_gain > 0 or self.consensus_velocity_gain > 0)
+        return self.graph not in ((), "none") and (self.consensus_position_gain > 0 or self.consensus_velocity_gain > 0)
 
     @property
     def natural_frequency(self) -> float:
@@ -110,9 +142,123 @@ class Physics:
         return math.sqrt(self.A * (self.alpha - 1.0)) / self.R**self.alpha
 
 
+def orbit_radius(R: float, omega: float, dt: float) -> float:
+    """Radius ``rho`` of the open-loop leader's orbit about the target [length].
+
+    The leader holds each secant velocity for ``dt``, so between control instants it moves on a
+    chord that dips ``rho (1 - cos(omega dt / 2))`` inside its circle (eq:phacon).
+    ``rho = R / cos(omega dt / 2)`` puts the chord's closest point exactly at R (Definition:
+    ``>= R``); a relative margin of 1e-9 absorbs rounding.
+    """
+    return R / math.cos(0.5 * omega * dt) * (1.0 + 1e-9)
+
+
+@dataclass(frozen=True)
+class Integrator:
+    """Error control of the follower integrator (Dormand-Prince 5(4), :mod:`confine_env.kernels`).
+
+    Attributes:
+        rtol: relative error tolerance per integrator substep [-].
+        atol: absolute error tolerance per integrator substep [length, length / time].
+        max_substeps: substeps (accepted plus rejected) in one control interval after which the
+            lane fails and its episode ends with ``termination_reason`` "integration_failed" [-].
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-10
+    max_substeps: int = 200_000
+
+    def __post_init__(self) -> None:
+        check_range("rtol", self.rtol, 1e-14, 1e-2)
+        check_range("atol", self.atol, 1e-16, None)
+        check_range("max_substeps", self.max_substeps, 1, 10**9, integer=True)
+        object.__setattr__(self, "max_substeps", int(self.max_substeps))
+
+
+@dataclass(frozen=True)
+class RewardOptions:
+    """Reward weights and episode-end rules (:mod:`confine_env.rewards`).
+
+    Attributes:
+        escape_factor: a follower farther than ``escape_factor * R`` from the target ends the
+            episode [-].
+        outside_penalty: reward weight on ``max(0, d_i / R - 1)``, averaged over followers [-].
+        keepout_penalty: reward weight on the leader's keep-out cost [-].
+        tracking_penalty: reward weight on the mean follower-target distance / R (dense shaping) [-].
+        terminate_on_violation: end the episode as soon as the Definition is violated (a follower
+            at R or beyond, or the leader inside R), so that the return measures confinement time.
+        terminate_on_keepout: with ``terminate_on_violation``, whether the leader's keep-out
+            violation ends the episode too (the Definition); ``False`` ends it only when a follower
+            reaches R, and leaves the keep-out to ``keepout_penalty`` (for training: exploration
+            noise about an orbit that grazes R would otherwise end nearly every episode at once).
+    """
+
+    escape_factor: float = 3.0
+    outside_penalty: float = 1.0
+    keepout_penalty: float = 0.0
+    tracking_penalty: float = 0.0
+    terminate_on_violation: bool = False
+    terminate_on_keepout: bool = True
+
+    def __post_init__(self) -> None:
+        check_range("escape_factor", self.escape_factor, 1.0, None, low_open=True)
+        check_range("outside_penalty", self.outside_penalty, 0.0, None)
+        check_range("keepout_penalty", self.keepout_penalty, 0.0, None)
+        check_range("tracking_penalty", self.tracking_penalty, 0.0, None)
+        for name in ("terminate_on_violation", "terminate_on_keepout"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")
+
+
+ROBOT_HEADING_REFERENCES = ("away_from_leader", "desired_velocity")
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The experiment's differential-drive robot as the follower model (:mod:`confine_env.unicycle`).
+
+    Each field is also a flat keyword with the prefix ``robot_`` (``robot_heading_kp=4.0``).
+
+    Attributes:
+        substeps: fixed RK4 substeps per control interval [-].
+        sensing_period: period at which the robot receives the leader's position; 0 means
+            continuously [time] (1/3 s, i.e. 3 Hz, in the experiment).
+        min_speed: motor deadband: no motion below this forward speed [length / time]
+            (2 cm/s in the experiment).
+        max_speed: bound on the forward speed; ``None`` for none [length / time].
+        max_turn_rate: bound on the turn rate; ``None`` for none [rad / time].
+        heading_kp: proportional gain of the heading PI controller [1 / time].
+        heading_ki: integral gain of the heading PI controller [1 / time^2].
+        heading_reference: ``"away_from_leader"`` (the paper's) or ``"desired_velocity"``.
+    """
+
+    substeps: int = 10
+    sensing_period: float = 0.0
+    min_speed: float = 0.0
+    max_speed: float | None = None
+    max_turn_rate: float | None = None
+    heading_kp: float = 8.0
+    heading_ki: float = 16.0
+    heading_reference: str = "away_from_leader"
+
+    def __post_init__(self) -> None:  # errors name the flat keyword a user types
+        check_range("robot_substeps", self.substeps, 1, 100_000, integer=True)
+        object.__setattr__(self, "substeps", int(self.substeps))
+        check_range("robot_sensing_period", self.sensing_period, 0.0, None)
+        check_range("robot_min_speed", self.min_speed, 0.0, None)
+        for name in ("max_speed", "max_turn_rate"):
+            if getattr(self, name) is not None:
+                check_range(f"robot_{name}", getattr(self, name), 0.0, None, low_open=True)
+        check_range("robot_heading_kp", self.heading_kp, 0.0, None)
+        check_range("robot_heading_ki", self.heading_ki, 0.0, None)
+        if self.heading_reference not in ROBOT_HEADING_REFERENCES:
+            raise ValueError(f"robot_heading_reference must be one of {ROBOT_HEADING_REFERENCES}, "
+                             f"got {self.heading_reference!r}")
+
+
 @dataclass(frozen=True)
 class Scenario:
-    """A complete task: physics, target trajectory, timing, leader bound and reward weights.
+    """A complete task: physics, target trajectory, timing, the leader, reward and integrator.
 
     Attributes:
         name: preset name, for display.
@@ -124,20 +270,11 @@ class Scenario:
         horizon: episode length [time]; ``None`` means ``T``.
         n_followers: number of followers ``N``.
         init_radius: radius ``r`` of the 4-ball ``|(x - gamma_x(0), y - gamma_y(0), v_x, v_y)| <= r``
-            from which followers start (PAPER-NOTES erratum 5) [length, length / time].
+            from which followers start (docs: notes on the paper, erratum 5) [length, length / time].
         leader_max_speed: the leader's speed bound; the action is ``u / leader_max_speed``
             [length / time].
         leader_start_phase: angle of the leader on its orbit circle about gamma(0) at reset [rad];
             ``None`` draws it uniformly.
-        escape_factor: a follower farther than ``escape_factor * R`` from the target ends the
-            episode [-].
-        outside_penalty: reward weight on ``max(0, d_i / R - 1)``, averaged over followers [-].
-        keepout_penalty: reward weight on the leader's keep-out cost [-].
-        tracking_penalty: reward weight on the mean follower-target distance / R (dense shaping) [-].
-        terminate_on_violation: end the episode as soon as the Definition is violated (a follower
-            at R or beyond, or the leader inside R), so that the return measures confinement time.
-        rtol: relative error tolerance per integrator substep [-].
-        atol: absolute error tolerance per integrator substep [length, length / time].
         residual: residual mode: ``None`` (off), ``+1`` or ``-1``. When set, the applied action is
             ``clip(a_ol + residual_scale * clip(a, -1, 1), -1, 1)``, with ``a_ol`` the paper's
             open-loop leader in that orbit direction (``omega``, ``leader_start_phase``): the
@@ -146,18 +283,10 @@ class Scenario:
         n_leaders: number of leaders ``M``; every follower feels the sum of their repulsions. The
             single-agent env needs 1; the PettingZoo env takes more (in residual mode each leader
             corrects its own phased open-loop leader, phase ``phi + 2 pi j / M``).
-        follower_model: ``"point"`` (eq:MainSys, the default) or ``"unicycle"``, the
-            differential-drive robot of the experiment (:mod:`confine_env.unicycle`).
-        robot_substeps: fixed RK4 substeps per control interval for the unicycle [-].
-        robot_sensing_period: period at which the robot receives the leader's position; 0 means
-            continuously [time] (1/3 s, i.e. 3 Hz, in the experiment).
-        robot_min_speed: motor deadband: no motion below this forward speed [length / time]
-            (2 cm/s in the experiment).
-        robot_max_speed: bound on the forward speed; ``None`` for none [length / time].
-        robot_max_turn_rate: bound on the turn rate; ``None`` for none [rad / time].
-        robot_heading_kp: proportional gain of the heading PI controller [1 / time].
-        robot_heading_ki: integral gain of the heading PI controller [1 / time^2].
-        robot_heading_reference: ``"away_from_leader"`` (the paper's) or ``"desired_velocity"``.
+        reward: reward weights and episode-end rules (:class:`RewardOptions`).
+        integrator: the integrator's error control (:class:`Integrator`).
+        robot: ``None`` for the point-mass follower of eq:MainSys, or the differential-drive robot
+            of the experiment (:class:`Robot`).
     """
 
     name: str = "case1"
@@ -171,36 +300,28 @@ class Scenario:
     init_radius: float = 0.125
     leader_max_speed: float = 15.0
     leader_start_phase: float | None = 0.0
-    escape_factor: float = 3.0
-    outside_penalty: float = 1.0
-    keepout_penalty: float = 0.0
-    tracking_penalty: float = 0.0
-    terminate_on_violation: bool = False
-    rtol: float = 1e-10
-    atol: float = 1e-10
     residual: int | None = None
     residual_scale: float = 1.0
     n_leaders: int = 1
-    follower_model: str = "point"
-    robot_substeps: int = 10
-    robot_sensing_period: float = 0.0
-    robot_min_speed: float = 0.0
-    robot_max_speed: float | None = None
-    robot_max_turn_rate: float | None = None
-    robot_heading_kp: float = 8.0
-    robot_heading_ki: float = 16.0
-    robot_heading_reference: str = "away_from_leader"
+    reward: RewardOptions = field(default_factory=RewardOptions)
+    integrator: Integrator = field(default_factory=Integrator)
+    robot: Robot | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.physics, Physics):
-            raise ValueError(f"physics must be a Physics instance, got {type(self.physics).__name__}")
-        if not isinstance(self.trajectory, Trajectory):
-            raise ValueError(
-                f"trajectory must be a confine_env.trajectories.Trajectory, got {type(self.trajectory).__name__}"
-            )
+        for name, cls in (("physics", Physics), ("trajectory", Trajectory), ("reward", RewardOptions),
+                          ("integrator", Integrator)):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"{name} must be a {cls.__module__}.{cls.__name__}, "
+                                 f"got {type(getattr(self, name)).__name__}")
+        if self.robot is not None and not isinstance(self.robot, Robot):
+            raise ValueError(f"robot must be None or a confine_env.params.Robot, got {type(self.robot).__name__}")
         check_range("T", self.T, 0.0, None, low_open=True)
         check_range("omega", self.omega, 0.0, None)
         check_range("dt", self.dt, 0.0, 10.0 * self.T, low_open=True)
+        if self.omega * self.dt >= math.pi:
+            raise ValueError(
+                f"omega * dt must be < pi so that the orbit is resolved, got omega={self.omega}, dt={self.dt}"
+            )
         if self.horizon is not None:
             check_range("horizon", self.horizon, 0.0, None, low_open=True)
         check_range("n_followers", self.n_followers, 1, 10_000, integer=True)
@@ -209,18 +330,10 @@ class Scenario:
         check_range("leader_max_speed", self.leader_max_speed, 0.0, None, low_open=True)
         if self.leader_start_phase is not None:
             check_range("leader_start_phase", self.leader_start_phase)
-        check_range("escape_factor", self.escape_factor, 1.0, None, low_open=True)
-        check_range("outside_penalty", self.outside_penalty, 0.0, None)
-        check_range("keepout_penalty", self.keepout_penalty, 0.0, None)
-        check_range("tracking_penalty", self.tracking_penalty, 0.0, None)
-        if not isinstance(self.terminate_on_violation, (bool, np.bool_)):
-            raise ValueError(f"terminate_on_violation must be a bool, got {self.terminate_on_violation!r}")
-        check_range("rtol", self.rtol, 1e-14, 1e-2)
-        check_range("atol", self.atol, 1e-16, None)
-        if self.omega * self.dt >= math.pi:
-            raise ValueError(
-                f"omega * dt must be < pi so that the orbit is resolved, got omega={self.omega}, dt={self.dt}"
-            )
+        self._check_leaders()
+        self.physics.laplacian(self.n_followers)  # validates graph indices
+
+    def _check_leaders(self) -> None:
         if self.residual not in (None, 1, -1):
             raise ValueError(f"residual must be None, +1 or -1 (open-loop orbit direction), got {self.residual!r}")
         if self.residual is not None and self.leader_start_phase is None:
@@ -228,23 +341,13 @@ class Scenario:
         check_range("residual_scale", self.residual_scale, 0.0, None)
         check_range("n_leaders", self.n_leaders, 1, 64, integer=True)
         object.__setattr__(self, "n_leaders", int(self.n_leaders))
-        if self.n_leaders > 1 and self.follower_model != "point":
-            raise ValueError("n_leaders > 1 needs follower_model='point'")
-        if self.follower_model not in ("point", "unicycle"):
-            raise ValueError(f"follower_model must be 'point' or 'unicycle', got {self.follower_model!r}")
-        check_range("robot_substeps", self.robot_substeps, 1, 100_000, integer=True)
-        object.__setattr__(self, "robot_substeps", int(self.robot_substeps))
-        check_range("robot_sensing_period", self.robot_sensing_period, 0.0, None)
-        check_range("robot_min_speed", self.robot_min_speed, 0.0, None)
-        for name in ("robot_max_speed", "robot_max_turn_rate"):
-            if getattr(self, name) is not None:
-                check_range(name, getattr(self, name), 0.0, None, low_open=True)
-        check_range("robot_heading_kp", self.robot_heading_kp, 0.0, None)
-        check_range("robot_heading_ki", self.robot_heading_ki, 0.0, None)
-        if self.robot_heading_reference not in ("away_from_leader", "desired_velocity"):
-            raise ValueError("robot_heading_reference must be 'away_from_leader' or 'desired_velocity', "
-                             f"got {self.robot_heading_reference!r}")
-        self.physics.laplacian(self.n_followers)  # validates graph indices
+        if self.n_leaders > 1 and self.robot is not None:
+            raise ValueError("n_leaders > 1 needs follower_model='point' (the robot model has one leader)")
+
+    @property
+    def follower_model(self) -> str:
+        """``"point"`` (eq:MainSys) or ``"unicycle"`` (the robot)."""
+        return "point" if self.robot is None else "unicycle"
 
     @property
     def horizon_time(self) -> float:
@@ -258,24 +361,16 @@ class Scenario:
 
     @property
     def orbit_radius(self) -> float:
-        """Radius ``rho`` of the open-loop leader's orbit about the target [length].
-
-        The leader holds each secant velocity for ``dt``, so between control instants it moves on
-        a chord that dips ``rho (1 - cos(omega dt / 2))`` inside its circle. ``rho = R / cos(omega
-        dt / 2)`` puts the chord's closest point exactly at R (Definition: ``>= R``); a relative
-        margin of 1e-9 absorbs rounding.
-        """
-        return self.physics.R / math.cos(0.5 * self.omega * self.dt) * (1.0 + 1e-9)
+        """The open-loop leader's orbit radius at the scenario's ``omega`` (:func:`orbit_radius`)."""
+        return orbit_radius(self.physics.R, self.omega, self.dt)
 
     @property
     def escape_radius(self) -> float:
         """Follower-target distance that ends the episode: ``escape_factor * R`` [length]."""
-        return self.escape_factor * self.physics.R
+        return self.reward.escape_factor * self.physics.R
 
     @property
     def velocity_scale(self) -> float:
         """Follower velocity normalisation ``R * natural_frequency`` [length / time]."""
         return self.physics.R * self.physics.natural_frequency
 
-    def field_names(self) -> tuple[str, ...]:
-        return tuple(f.name for f in fields(self))

@@ -17,11 +17,32 @@ taken to move on the chord between its two end positions too (it deviates from t
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
-__all__ = ["closest_approach", "step_outcome", "outcome"]
+__all__ = ["RewardParams", "reward_params", "closest_approach", "step_outcome", "outcome"]
+
+
+class RewardParams(NamedTuple):
+    """The reward's constants (a named tuple, so compiled code reads it by name)."""
+
+    R: float
+    outside_penalty: float
+    keepout_penalty: float
+    escape_factor: float
+    tracking_penalty: float
+    terminate_on_violation: bool
+    terminate_on_keepout: bool
+
+
+def reward_params(scenario) -> RewardParams:
+    """:class:`RewardParams` of a :class:`~confine_env.params.Scenario`."""
+    r = scenario.reward
+    return RewardParams(float(scenario.physics.R), float(r.outside_penalty), float(r.keepout_penalty),
+                        float(r.escape_factor), float(r.tracking_penalty), bool(r.terminate_on_violation),
+                        bool(r.terminate_on_keepout))
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
@@ -41,16 +62,19 @@ def closest_approach(ax, ay, bx, by):
 
 
 @_jit
-def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty, escape_factor,
-                 tracking_penalty, reward, cost, confined, escaped, leader_distance, leader_cost):
-    """Per lane: reward, cost, running ``confined`` flag (updated in place), escape, the leaders'
-    closest approach to the target during the step and each leader's own keep-out cost.
+def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, escaped, some_outside, leader_distance,
+                 leader_cost):
+    """Per lane: reward, cost, running ``confined`` flag (updated in place), escape, whether some
+    follower is at R or beyond (``some_outside``), the leaders' closest approach to the target during
+    the step and each leader's own keep-out cost.
 
     ``fol (4, N, B)``, ``rel0 (2, M, B)`` leader-minus-target at the step's start, ``leader
     (2, M, B)`` and ``target (2, B)`` at its end; ``leader_cost`` is ``(M, B)``. The lane's cost is
     1 when any leader came within R.
     """
     N = fol.shape[1]
+    R = params.R
+    escape_factor = params.escape_factor
     cap = escape_factor - 1.0
     r_escape = escape_factor * R
     for b in range(fol.shape[2]):
@@ -78,9 +102,11 @@ def step_outcome(fol, rel0, leader, target, R, outside_penalty, keepout_penalty,
         leader_distance[b] = lead
         c = 1.0 if lead < R else 0.0
         cost[b] = c
-        reward[b] = (inside - outside_penalty * outside - tracking_penalty * tracking) / N - keepout_penalty * c
+        reward[b] = ((inside - params.outside_penalty * outside - params.tracking_penalty * tracking) / N
+                     - params.keepout_penalty * c)
         confined[b] = confined[b] and inside == N and c == 0.0
         escaped[b] = far
+        some_outside[b] = inside < N
 
 
 def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.ndarray, scenario,
@@ -95,12 +121,12 @@ def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.nd
         "cost": np.empty(b),
         "confined": np.ones(b, dtype=np.bool_) if confined is None else confined.copy(),
         "escaped": np.empty(b, dtype=np.bool_),
+        "outside": np.empty(b, dtype=np.bool_),
         "leader_distance": np.empty(b),
         "leader_cost": np.empty((leader.shape[1], b)),
     }
     step_outcome(np.ascontiguousarray(fol, float), np.ascontiguousarray(rel0, float),
                  np.ascontiguousarray(leader, float), np.ascontiguousarray(target, float),
-                 scenario.physics.R, scenario.outside_penalty, scenario.keepout_penalty,
-                 scenario.escape_factor, scenario.tracking_penalty, out["reward"], out["cost"], out["confined"],
-                 out["escaped"], out["leader_distance"], out["leader_cost"])
+                 reward_params(scenario), out["reward"], out["cost"], out["confined"],
+                 out["escaped"], out["outside"], out["leader_distance"], out["leader_cost"])
     return out

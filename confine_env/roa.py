@@ -1,7 +1,7 @@
 """Region-of-attraction estimator: the probability that a policy keeps the group R-confined.
 
 Initial states are drawn uniformly from the 4-ball of radius r about ``(gamma(0), 0, 0)``
-(PAPER-NOTES, erratum 5), exactly as the env's reset draws them. A draw succeeds when the
+(docs: notes on the paper, erratum 5), exactly as the env's reset draws them. A draw succeeds when the
 Definition holds over the whole horizon: every follower strictly within R of the target and the
 leader at least R from it, at every control instant and on every leader chord (the env's
 ``info["confined"]`` at the end). All draws of a radius run as one batch on the same engine as
@@ -22,7 +22,7 @@ import numpy as np
 from confine_env.engine import BatchEngine
 from confine_env.params import Scenario
 
-__all__ = ["RoaResult", "wilson_interval", "confinement_probability", "sweep", "r50", "plot_sweep"]
+__all__ = ["RoaResult", "wilson_interval", "leader_actions", "confinement_probability", "sweep", "r50", "plot_sweep"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,22 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     return max(0.0, center - half), min(1.0, center + half)
 
 
+def leader_actions(policy, obs: np.ndarray, state, episode_start: np.ndarray) -> tuple[np.ndarray, object]:
+    """Every leader's action ``(B, M, 2)`` from the agents' observations ``obs (B, M, D)``.
+
+    A policy with ``acts_for_all_leaders = True`` (the phased open-loop leaders) sees leader 0's
+    observation of each lane and returns all M actions; any other policy (an SB3 model, a shared
+    policy) acts for each leader on its own observation, one row per (lane, leader).
+    """
+    b, m = obs.shape[0], obs.shape[1]
+    if m == 1 or getattr(policy, "acts_for_all_leaders", False):
+        action, state = policy.predict(obs[:, 0], state=state, episode_start=episode_start, deterministic=True)
+    else:
+        action, state = policy.predict(obs.reshape(b * m, -1), state=state,
+                                       episode_start=np.repeat(episode_start, m), deterministic=True)
+    return np.asarray(action, dtype=np.float64).reshape(b, m, 2), state
+
+
 def confinement_probability(scenario: Scenario, policy, radius: float, samples: int = 1000, seed: int = 0,
                             batch_size: int = 4096, on_step: Callable[[int], None] | None = None,
                             num_threads: int = 1) -> RoaResult:
@@ -67,9 +83,7 @@ def confinement_probability(scenario: Scenario, policy, radius: float, samples: 
     for start in range(0, samples, batch_size):
         n = min(batch_size, samples - start)
         engine = BatchEngine(scenario, n, num_threads=num_threads)
-        for lane in range(n):
-            followers, leader = engine.initial_state(rng, {"init_radius": radius})
-            engine.reset_lane(lane, followers, leader)
+        engine.reset(np.arange(n), [rng] * n, {"init_radius": radius})  # one stream, lane after lane
         successes += _run_batch(engine, policy, on_step)
     lo, hi = wilson_interval(successes, samples)
     return RoaResult(float(radius), samples, successes, successes / samples, lo, hi)
@@ -89,12 +103,12 @@ def _run_batch(engine: BatchEngine, policy, on_step) -> int:
             keep = np.flatnonzero(alive)
             engine = engine.take(keep)
             obs = obs[keep]
-            state = None if state is None else np.asarray(state)[keep]
+            state = None if state is None else _keep_rows(state, keep, engine.n_leaders, len(alive))
             alive = alive[keep]
             episode_start = episode_start[keep]
-        action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+        action, state = leader_actions(policy, obs, state, episode_start)
         episode_start[:] = False
-        res = engine.step(np.asarray(action, dtype=np.float64).reshape(engine.num_envs, -1))
+        res = engine.step(action)
         obs = res.obs
         alive &= engine.confined & ~res.terminated
         if on_step is not None:
@@ -103,6 +117,14 @@ def _run_batch(engine: BatchEngine, policy, on_step) -> int:
     if on_step is not None and done < steps:
         on_step(steps - done)
     return int(alive.sum())
+
+
+def _keep_rows(state, keep: np.ndarray, m: int, b: int):
+    """The recurrent state of the kept lanes: one row per lane, or per (lane, leader) row."""
+    state = np.asarray(state)
+    if state.shape[0] == b * m and m > 1:
+        return state.reshape(b, m, *state.shape[1:])[keep].reshape(len(keep) * m, *state.shape[1:])
+    return state[keep]
 
 
 def r50(radii: Sequence[float], fractions: Sequence[float]) -> float | None:

@@ -1,10 +1,11 @@
 """Named presets and keyword overrides.
 
 ``make_scenario(name, **overrides)`` returns a frozen :class:`~confine_env.params.Scenario`.
-Any field of :class:`~confine_env.params.Physics` or :class:`~confine_env.params.Scenario` can
-be overridden by keyword (``make_scenario("case1", alpha=8, dt=0.01)``); an unknown keyword is a
-``ValueError``. This is the one table of defaults; ``tests/test_params.py`` checks it (and its
-copy in the README) against the code.
+Every parameter is a flat keyword (``make_scenario("case1", alpha=8, dt=0.01, rtol=1e-12,
+robot_heading_kp=4.0)``), whichever sub-dataclass holds it; an unknown keyword is a
+``TypeError``. This is the one table of defaults (the ``robot_*`` rows are the robot model each
+preset uses with ``follower_model="unicycle"``); ``tests/test_params.py`` checks it (and its
+copy in the docs) against the code.
 
 <!-- parameter-table:begin -->
 | parameter | symbol | units | case1 | case2 | pheeno |
@@ -28,6 +29,7 @@ copy in the README) against the code.
 | tracking_penalty | - | - | 0 | 0 | 0 |
 | rtol | - | - | 1e-10 | 1e-10 | 1e-10 |
 | atol | - | length | 1e-10 | 1e-10 | 1e-10 |
+| max_substeps | - | - | 200000 | 200000 | 200000 |
 | residual_scale | - | - | 1 | 1 | 1 |
 | n_leaders | M | - | 1 | 1 | 1 |
 | robot_substeps | - | - | 10 | 10 | 10 |
@@ -41,7 +43,7 @@ Trajectories: case1 ``Circle(radius=2, turns=1)``; case2 ``Case2Curve(amplitude=
 i.e. ``(10 cos 4 pi theta, 2 pi theta)``; pheeno ``Circle(radius=67, turns=1)``, i.e. gamma_E
 with ``R_p = 67`` cm at ``w_p = 0.02`` rad/s. ``horizon`` defaults to T in every preset. Units:
 case1 and case2 are dimensionless as in the paper; pheeno is in cm and s, with
-``A = R_L^(2 alpha - 1)``, ``R_L = 38`` cm (PAPER-NOTES, erratum 6). The speed bounds leave about
+``A = R_L^(2 alpha - 1)``, ``R_L = 38`` cm (docs: notes on the paper, erratum 6). The speed bounds leave about
 50% above the paper's leader (``omega * rho + |gamma'| / T``: 10.15, 20.6 and 77.7).
 """
 
@@ -51,13 +53,23 @@ import dataclasses
 import math
 from collections.abc import Callable
 
-from confine_env.params import Physics, Scenario
+from confine_env.params import Integrator, Physics, RewardOptions, Robot, Scenario
 from confine_env.trajectories import Case2Curve, Circle, FunctionTrajectory, Trajectory
 
-__all__ = ["SCENARIOS", "make_scenario", "scenario_names"]
+__all__ = ["SCENARIOS", "ROBOTS", "make_scenario", "scenario_names", "flat_parameters", "FOLLOWER_MODELS"]
 
-_PHYSICS_FIELDS = frozenset(f.name for f in dataclasses.fields(Physics))
-_SCENARIO_FIELDS = frozenset(f.name for f in dataclasses.fields(Scenario)) - {"physics"}
+FOLLOWER_MODELS = ("point", "unicycle")
+_ROBOT_PREFIX = "robot_"
+# flat keyword -> (sub-dataclass field of Scenario, its field name)
+_GROUPED: dict[str, tuple[str, str]] = {
+    **{f.name: ("physics", f.name) for f in dataclasses.fields(Physics)},
+    **{f.name: ("integrator", f.name) for f in dataclasses.fields(Integrator)},
+    **{f.name: ("reward", f.name) for f in dataclasses.fields(RewardOptions)},
+    **{_ROBOT_PREFIX + f.name: ("robot", f.name) for f in dataclasses.fields(Robot)},
+}
+_GROUPS = {"physics": Physics, "integrator": Integrator, "reward": RewardOptions, "robot": Robot}
+_TOP_LEVEL = frozenset(f.name for f in dataclasses.fields(Scenario))
+ACCEPTED = tuple(sorted(_TOP_LEVEL | set(_GROUPED) | {"follower_model"}))
 
 
 def _case1() -> Scenario:
@@ -100,16 +112,32 @@ def _pheeno() -> Scenario:
         n_followers=1,
         init_radius=10.0,
         leader_max_speed=120.0,
-        robot_sensing_period=1.0 / 3.0,
-        robot_min_speed=2.0,
     )
 
 
 SCENARIOS: dict[str, Callable[[], Scenario]] = {"case1": _case1, "case2": _case2, "pheeno": _pheeno}
+# The robot model each preset uses when ``follower_model="unicycle"`` (the presets' followers are
+# point masses): the experiment's 3 Hz sensing and 2 cm/s deadband for pheeno.
+ROBOTS: dict[str, Robot] = {"case1": Robot(), "case2": Robot(),
+                            "pheeno": Robot(sensing_period=1.0 / 3.0, min_speed=2.0)}
 
 
 def scenario_names() -> tuple[str, ...]:
     return tuple(SCENARIOS)
+
+
+def flat_parameters(scenario: Scenario, robot: Robot | None = None) -> dict[str, object]:
+    """Every parameter of ``scenario`` under its flat keyword (``rtol``, ``robot_heading_kp``,
+    ...). The robot fields come from ``scenario.robot`` or, for a point-mass scenario, from
+    ``robot`` (default ``Robot()``): the values ``follower_model="unicycle"`` would use."""
+    out: dict[str, object] = {f.name: getattr(scenario, f.name) for f in dataclasses.fields(Scenario)
+                              if f.name not in _GROUPS}
+    for key, (group, name) in _GROUPED.items():
+        obj = getattr(scenario, group)
+        if obj is None:
+            obj = robot if robot is not None else Robot()
+        out[key] = getattr(obj, name)
+    return out
 
 
 def _as_trajectory(value) -> Trajectory:
@@ -123,27 +151,54 @@ def _as_trajectory(value) -> Trajectory:
     )
 
 
-def make_scenario(scenario: str | Scenario = "case1", **overrides) -> Scenario:
+def _base_robot(base: Scenario, preset: str | None) -> Robot:
+    if base.robot is not None:
+        return base.robot
+    return ROBOTS.get(preset or base.name, Robot())
+
+
+def make_scenario(scenario: str | Scenario = "case1", *, caller: str = "make_scenario", **overrides) -> Scenario:
     """Build a preset (or take a ``Scenario``) and apply keyword overrides.
 
+    Overrides are flat keywords: any field of :class:`~confine_env.params.Scenario`, of
+    :class:`~confine_env.params.Physics` (``A``, ``alpha``, ``graph``, ...), of
+    :class:`~confine_env.params.Integrator` (``rtol``, ``atol``, ``max_substeps``), of
+    :class:`~confine_env.params.RewardOptions` (``tracking_penalty``, ...), ``robot_`` plus a field
+    of :class:`~confine_env.params.Robot` (``robot_heading_kp``), or ``follower_model``
+    (``"point"`` or ``"unicycle"``). A ``robot_*`` keyword selects the robot model.
+
     Raises:
-        ValueError: unknown preset, unknown keyword, or a value out of its accepted range.
+        TypeError: an unknown keyword (Python's wording, with the accepted names appended).
+        ValueError: unknown preset, or a value out of its accepted range.
     """
+    preset = None
     if isinstance(scenario, Scenario):
         base = scenario
-    elif scenario in SCENARIOS:
-        base = SCENARIOS[scenario]()
+    elif isinstance(scenario, str) and scenario in SCENARIOS:
+        base, preset = SCENARIOS[scenario](), scenario
     else:
         raise ValueError(f"scenario must be one of {sorted(SCENARIOS)} or a Scenario, got {scenario!r}")
-    unknown = set(overrides) - _PHYSICS_FIELDS - _SCENARIO_FIELDS - {"physics"}
-    if unknown:
-        raise ValueError(
-            f"unknown parameter(s) {sorted(unknown)}; accepted: {sorted(_PHYSICS_FIELDS | _SCENARIO_FIELDS)}"
-        )
-    physics = overrides.pop("physics", base.physics)
-    phys_kw = {k: overrides.pop(k) for k in list(overrides) if k in _PHYSICS_FIELDS}
-    if phys_kw:
-        physics = dataclasses.replace(physics, **phys_kw)
+    for key in overrides:
+        if key not in ACCEPTED:
+            raise TypeError(f"{caller}() got an unexpected keyword argument {key!r}; accepted: {', '.join(ACCEPTED)}")
+    model = overrides.pop("follower_model", None)
+    if model is not None and model not in FOLLOWER_MODELS:
+        raise ValueError(f"follower_model must be one of {FOLLOWER_MODELS}, got {model!r}")
+    groups: dict[str, dict] = {}
+    for key in [k for k in overrides if k in _GROUPED]:
+        group, name = _GROUPED[key]
+        groups.setdefault(group, {})[name] = overrides.pop(key)
+    robot_kw = groups.pop("robot", None)
+    if model == "point":
+        if robot_kw:
+            raise ValueError(f"{sorted(_ROBOT_PREFIX + k for k in robot_kw)} configure the robot model: "
+                             "they need follower_model='unicycle', not 'point'")
+        overrides["robot"] = None
+    elif model == "unicycle" or robot_kw is not None or base.robot is not None:
+        robot = overrides.get("robot") or _base_robot(base, preset)
+        overrides["robot"] = dataclasses.replace(robot, **(robot_kw or {}))
+    for group, kw in groups.items():
+        overrides[group] = dataclasses.replace(overrides.get(group, getattr(base, group)), **kw)
     if "trajectory" in overrides:
         overrides["trajectory"] = _as_trajectory(overrides["trajectory"])
-    return dataclasses.replace(base, physics=physics, **overrides)
+    return dataclasses.replace(base, **overrides)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -22,6 +23,9 @@ _jit = numba.njit(cache=True)
 
 __all__ = [
     "Trajectory",
+    "Series",
+    "NO_SERIES",
+    "eval_series",
     "TrigSeries",
     "Circle",
     "Case2Curve",
@@ -40,8 +44,8 @@ class Trajectory:
     def derivative(self, theta: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def series(self) -> tuple | None:
-        """The trajectory as a :class:`TrigSeries` coefficient tuple, or ``None`` if it has none.
+    def series(self) -> Series | None:
+        """The trajectory's :class:`Series` coefficients, or ``None`` if it has none.
 
         Trajectories with a series are evaluated inside the compiled step; the others are called
         from Python once per step.
@@ -49,20 +53,31 @@ class Trajectory:
         return None
 
 
+class Series(NamedTuple):
+    """Coefficients of ``gamma_c(theta) = offset_c + slope_c theta + sum_j (C_cj cos(w_j theta) +
+    S_cj sin(w_j theta))`` (a named tuple, so compiled code reads it by name)."""
+
+    offset: np.ndarray  # (2,)
+    slope: np.ndarray  # (2,)
+    cos_amp: np.ndarray  # C, (2, J)
+    sin_amp: np.ndarray  # S, (2, J)
+    freq: np.ndarray  # w, (J,)
+
+
 @_jit
-def _eval_series(theta, offset, slope, cos_amp, sin_amp, freq, pos, vel):
-    """``gamma_c = offset_c + slope_c theta + sum_j (C_cj cos(w_j theta) + S_cj sin(w_j theta))``."""
+def eval_series(theta, series, pos, vel):
+    """Positions and ``d gamma / d theta`` ``(2, B)`` of a :class:`Series` at ``theta`` ``(B,)``."""
     for b in range(theta.shape[0]):
         th = theta[b]
         for c in range(2):
-            p = offset[c] + slope[c] * th
-            v = slope[c]
-            for j in range(freq.shape[0]):
-                w = freq[j]
+            p = series.offset[c] + series.slope[c] * th
+            v = series.slope[c]
+            for j in range(series.freq.shape[0]):
+                w = series.freq[j]
                 co = math.cos(w * th)
                 si = math.sin(w * th)
-                p += cos_amp[c, j] * co + sin_amp[c, j] * si
-                v += w * (sin_amp[c, j] * co - cos_amp[c, j] * si)
+                p += series.cos_amp[c, j] * co + series.sin_amp[c, j] * si
+                v += w * (series.sin_amp[c, j] * co - series.cos_amp[c, j] * si)
             pos[c, b] = p
             vel[c, b] = v
 
@@ -74,14 +89,14 @@ class TrigSeries(Trajectory):
     Subclasses define :meth:`series`; this class evaluates it (the one evaluator, compiled).
     """
 
-    def series(self) -> tuple:
+    def series(self) -> Series:
         raise NotImplementedError
 
     def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         th = np.ascontiguousarray(theta, dtype=float).reshape(-1)
         pos = np.empty((2, th.shape[0]))
         vel = np.empty((2, th.shape[0]))
-        _eval_series(th, *self.series(), pos, vel)
+        eval_series(th, self.series(), pos, vel)
         return pos, vel
 
     def position(self, theta: np.ndarray) -> np.ndarray:
@@ -91,10 +106,13 @@ class TrigSeries(Trajectory):
         return self.evaluate(theta)[1]
 
 
-def _series(offset, slope, cos_amp=(), sin_amp=(), freq=()) -> tuple:
-    return (np.asarray(offset, dtype=float), np.asarray(slope, dtype=float),
-            np.asarray(cos_amp, dtype=float).reshape(2, -1), np.asarray(sin_amp, dtype=float).reshape(2, -1),
-            np.asarray(freq, dtype=float).reshape(-1))
+def _series(offset, slope, cos_amp=(), sin_amp=(), freq=()) -> Series:
+    return Series(np.asarray(offset, dtype=float), np.asarray(slope, dtype=float),
+                  np.asarray(cos_amp, dtype=float).reshape(2, -1), np.asarray(sin_amp, dtype=float).reshape(2, -1),
+                  np.asarray(freq, dtype=float).reshape(-1))
+
+
+NO_SERIES = _series((0.0, 0.0), (0.0, 0.0))  # stands in where a trajectory has no series
 
 
 @dataclass(frozen=True)
@@ -110,7 +128,7 @@ class Circle(TrigSeries):
     center: tuple[float, float] = (0.0, 0.0)
     phase: float = 0.0
 
-    def series(self) -> tuple:
+    def series(self) -> Series:
         c, s = self.radius * math.cos(self.phase), self.radius * math.sin(self.phase)
         return _series(self.center, (0.0, 0.0), [[c], [s]], [[-s], [c]], [2.0 * math.pi * self.turns])
 
@@ -122,7 +140,7 @@ class Case2Curve(TrigSeries):
     amplitude: float = 10.0
     turns: float = 2.0
 
-    def series(self) -> tuple:
+    def series(self) -> Series:
         return _series((0.0, 0.0), (0.0, 2.0 * math.pi), [[self.amplitude], [0.0]], [[0.0], [0.0]],
                        [2.0 * math.pi * self.turns])
 
@@ -134,7 +152,7 @@ class Line(TrigSeries):
     start: tuple[float, float] = (0.0, 0.0)
     end: tuple[float, float] = (5.0, 0.0)
 
-    def series(self) -> tuple:
+    def series(self) -> Series:
         s, e = np.asarray(self.start, float), np.asarray(self.end, float)
         return _series(s, e - s)
 

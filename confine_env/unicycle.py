@@ -26,7 +26,7 @@ Modelling choices (the paper leaves them open; all are parameters of
 State per follower: ``(x, y, w_x, w_y, theta, I)``. The right-hand side is not smooth (deadband,
 clipping, sample-and-hold), so it is integrated with fixed-step RK4, ``robot_substeps`` steps per
 control interval; the leader sample is refreshed at substep starts. The repulsion is the one of
-:mod:`confine_env.kernels` (its ``_inv_pow``), not a copy.
+:mod:`confine_env.kernels` (its ``inv_pow``), not a copy.
 """
 
 from __future__ import annotations
@@ -36,12 +36,11 @@ import math
 import numba
 import numpy as np
 
-from confine_env.kernels import _R2_FLOOR, _inv_pow
+from confine_env.kernels import R2_FLOOR, KernelParams, inv_pow
 
 __all__ = ["ROBOT_STATE", "robot_args", "integrate_robots", "robot_velocity"]
 
 ROBOT_STATE = 6  # x, y, w_x, w_y, theta, I
-REFERENCES = ("away_from_leader", "desired_velocity")
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
 
@@ -62,8 +61,8 @@ def _forward_speed(wx, wy, th, min_speed, max_speed):
 def _robot_rhs(s, lx, ly, A, k, mode, n, alpha, kp, ki, max_turn, min_speed, max_speed, toward_w, out):
     x, y, wx, wy, th, integ = s[0], s[1], s[2], s[3], s[4], s[5]
     dx, dy = x - lx, y - ly
-    r2 = max(dx * dx + dy * dy, _R2_FLOOR)
-    g = A * _inv_pow(r2, mode, n, alpha)
+    r2 = max(dx * dx + dy * dy, R2_FLOOR)
+    g = A * inv_pow(r2, mode, n, alpha)
     ref = math.atan2(wy, wx) if toward_w else math.atan2(dy, dx)
     e = _wrap(ref - th)
     u = _forward_speed(wx, wy, th, min_speed, max_speed)
@@ -118,16 +117,18 @@ def _integrate_robots(state, lpos, lvel, t0, dt, held, next_sample, substeps, pe
                 state[4, i, b] = _wrap(state[4, i, b])
 
 
-def robot_args(scenario, kernel_args: tuple) -> tuple:
+def robot_args(scenario, kernel_args: KernelParams) -> tuple:
     """The robot kernel's parameters: the physics from ``kernel_args``, the robot's from ``scenario``."""
-    A, k, mode, n, alpha = kernel_args[:5]
+    p = kernel_args
+    A, k, mode, n, alpha = p.A, p.k, p.power_mode, p.power_n, p.alpha
+    robot = scenario.robot
     inf = np.inf
-    return (int(scenario.robot_substeps), float(scenario.robot_sensing_period), A, k, mode, n, alpha,
-            float(scenario.robot_heading_kp), float(scenario.robot_heading_ki),
-            inf if scenario.robot_max_turn_rate is None else float(scenario.robot_max_turn_rate),
-            float(scenario.robot_min_speed),
-            inf if scenario.robot_max_speed is None else float(scenario.robot_max_speed),
-            scenario.robot_heading_reference == "desired_velocity")
+    return (int(robot.substeps), float(robot.sensing_period), A, k, mode, n, alpha,
+            float(robot.heading_kp), float(robot.heading_ki),
+            inf if robot.max_turn_rate is None else float(robot.max_turn_rate),
+            float(robot.min_speed),
+            inf if robot.max_speed is None else float(robot.max_speed),
+            robot.heading_reference == "desired_velocity")
 
 
 def integrate_robots(state, leader_pos, leader_vel, t0, dt, held, next_sample, args) -> None:

@@ -11,6 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import confine_env  # noqa: F401
+from confine_env.engine import reason_name
 from confine_env.env import ConfineEnv
 
 ENV_ID = "confine_env/Confine-v0"
@@ -131,13 +132,47 @@ def test_follower_on_the_leader_is_rejected():
     ({"R": 0}, "R"), ({"dt": -0.1}, "dt"), ({"n_followers": 0}, "n_followers"),
     ({"n_followers": 2.5}, "n_followers"), ({"leader_max_speed": float("inf")}, "leader_max_speed"),
     ({"init_radius": -1}, "init_radius"), ({"horizon": 0}, "horizon"), ({"escape_factor": 1.0}, "escape_factor"),
-    ({"scenario": "case9"}, "scenario"), ({"bogus": 1}, "bogus"), ({"render_mode": "ascii"}, "render_mode"),
+    ({"scenario": "case9"}, "scenario"), ({"render_mode": "ascii"}, "render_mode"),
     ({"observation_encoding": "graph"}, "observation_encoding"), ({"graph": ((0, 0),)}, "graph"),
     ({"graph": ((0, 5),)}, "graph"), ({"omega": 200.0}, "omega"), ({"rtol": 1.0}, "rtol"),
+    ({"graph": "ringg"}, "graph must be one of .'none', 'ring', 'complete'."), ({"max_substeps": 0}, "max_substeps"),
+    ({"robot_heading_kp": -1.0}, "robot_heading_kp"), ({"follower_model": "point", "robot_min_speed": 1.0},
+                                                         "need follower_model='unicycle'"),
 ])
 def test_bad_parameters_raise_naming_the_culprit(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ConfineEnv(**kwargs)
+
+
+def test_unknown_keyword_is_a_type_error_in_pythons_wording():
+    """TorchRL (and any caller probing keywords) expects Python's TypeError for an unknown keyword."""
+    with pytest.raises(TypeError, match=r"ConfineEnv.__init__\(\) got an unexpected keyword argument 'frameskip'; "
+                                        r"accepted: .*alpha"):
+        gym.make(ENV_ID, frameskip=4)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'bogus'"):
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", bogus=1)
+
+
+def test_flat_overrides_reach_their_groups():
+    env = gym.make(ENV_ID, alpha=8, robot_heading_kp=4.0, rtol=1e-9, max_substeps=500, tracking_penalty=0.25).unwrapped
+    sc = env.scenario
+    assert (sc.physics.alpha, sc.integrator.rtol, sc.integrator.max_substeps) == (8, 1e-9, 500)
+    assert sc.reward.tracking_penalty == 0.25
+    assert sc.robot is not None and sc.robot.heading_kp == 4.0 and sc.follower_model == "unicycle"
+    assert gym.make(ENV_ID).unwrapped.scenario.robot is None  # the point mass by default
+
+
+@pytest.mark.parametrize("name, edges", [("ring", ((0, 1), (1, 2), (2, 0))), ("complete", ((0, 1), (0, 2), (1, 2))),
+                                         ("none", ())])
+def test_named_graphs_are_accepted(name, edges):
+    by_name = gym.make(ENV_ID, graph=name, consensus_position_gain=1.0, consensus_velocity_gain=1.0).unwrapped
+    by_edges = gym.make(ENV_ID, graph=edges, consensus_position_gain=1.0, consensus_velocity_gain=1.0).unwrapped
+    np.testing.assert_array_equal(by_name.scenario.physics.laplacian(3), by_edges.scenario.physics.laplacian(3))
+    assert by_name.scenario.physics.coupled == bool(edges)
+    a, b = by_name.reset(seed=3)[0], by_edges.reset(seed=3)[0]
+    for _ in range(20):
+        a, b = by_name.step(np.array([0.3, -0.2]))[0], by_edges.step(np.array([0.3, -0.2]))[0]
+    np.testing.assert_array_equal(a, b)
 
 
 def test_reset_options_set_the_state():
@@ -180,13 +215,38 @@ def test_info_carries_the_physical_state():
     np.testing.assert_allclose(obs[6:8], (info["followers"][0, :2] - info["target"]), rtol=1e-5, atol=1e-7)
 
 
+def _chord_distance(a, b):
+    """Closest approach to the origin of the segment [a, b], by dense sampling (1e-7 resolution)."""
+    s = np.linspace(0.0, 1.0, 2_000_001)[:, None]
+    return float(np.min(np.linalg.norm(a + s * (b - a), axis=1)))
+
+
 def test_keepout_cost_and_confined_flag():
-    env = gym.make(ENV_ID, keepout_penalty=2.0).unwrapped
-    env.reset(seed=0)
-    # straight through the target: the chord passes within R although both ends may not
-    _, r, _, _, info = env.step(np.array([-1.0, 0.0]))
+    """A leader step along its orbit costs nothing; one straight through the target costs 1, clears
+    ``confined`` for good, and the reward is exactly the documented formula, keep-out term included."""
+    env = gym.make(ENV_ID, keepout_penalty=2.0, tracking_penalty=0.5).unwrapped
+    _, info = env.reset(seed=0)
+    R = env.scenario.physics.R
+
+    def expected(info):
+        d = np.linalg.norm(info["followers"][:, :2] - info["target"], axis=1)
+        return (d < R).mean() - np.minimum(np.maximum(d / R - 1, 0), 2).mean() - 0.5 * np.minimum(d / R, 3).mean() \
+            - 2.0 * info["cost"]
+
+    start = info["leader"] - info["target"]
+    _, r, _, _, info = env.step(np.array([0.0, -1.0]))  # tangential at phase 0: stays outside R
+    assert info["cost"] == 0.0 and info["confined"]
+    assert r == pytest.approx(expected(info), abs=1e-12) and 1.0 - 0.5 * 0.2 < r < 1.0
+    assert info["leader_distance"] == pytest.approx(_chord_distance(start, info["leader"] - info["target"]), abs=1e-6)
+    start = info["leader"] - info["target"]
+    _, r, _, _, info = env.step(np.array([-1.0, 1.0]))  # towards the target: the chord passes within R
     assert info["cost"] == 1.0 and not info["confined"]
-    assert r <= 1.0 - 2.0 + 1e-12
+    assert info["leader_distance"] == pytest.approx(_chord_distance(start, info["leader"] - info["target"]), abs=1e-6)
+    assert info["leader_distance"] < R
+    assert r == pytest.approx(expected(info), abs=1e-12) and 1.0 - 0.5 * 0.2 - 2.0 < r < 1.0 - 2.0
+    env.step(np.array([1.0, 0.0]))  # back out: this chord starts inside R
+    _, r, _, _, info = env.step(np.array([1.0, 0.0]))  # outside again: no cost, but confined stays False
+    assert info["cost"] == 0.0 and not info["confined"] and r == pytest.approx(expected(info), abs=1e-12)
 
 
 def test_escape_terminates_with_reason():
@@ -197,7 +257,7 @@ def test_escape_terminates_with_reason():
         assert np.all(np.isfinite(obs)) and np.isfinite(r)
         if term:
             break
-    assert term and info["termination_reason"] == "follower_escaped"
+    assert term and reason_name(info["termination_reason"]) == "follower_escaped"
     assert np.linalg.norm(info["followers"][0, :2] - info["target"]) > 3.0
 
 
@@ -238,20 +298,21 @@ def test_terminate_on_violation():
     env = gym.make(ENV_ID, terminate_on_violation=True).unwrapped
     env.reset(seed=0)
     *_, term, _, info = env.step(np.array([-1.0, 0.0]))  # the leader's chord crosses the R disc
-    assert term and info["termination_reason"] == "confinement_violated"
+    assert term and reason_name(info["termination_reason"]) == "confinement_violated"
     with pytest.raises(ValueError, match="terminate_on_violation"):
         ConfineEnv(terminate_on_violation="yes")
 
 
-@pytest.mark.parametrize("source", ["docstring", "readme"])
+@pytest.mark.parametrize("source", ["docstring", "docs"])
 def test_observation_table_matches_the_space(source):
-    """The spec's Observation Space table (and its README copy) gives every entry's bounds; check them for N = 3."""
+    """The spec's Observation Space table (and its copy in docs/environment.md) gives every entry's bounds; check them
+    for N = 3."""
     import re
     from pathlib import Path
 
     text = ConfineEnv.__doc__
-    if source == "readme":
-        readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    if source == "docs":
+        readme = (Path(__file__).resolve().parents[1] / "docs" / "environment.md").read_text()
         text = readme.split("<!-- observation-table:begin -->")[1].split("<!-- observation-table:end -->")[0]
     space = ConfineEnv().observation_space
     rows = re.findall(r"^\s*\| ([0-9i +,]+) \| [^|]+ \| (-?[0-9.]+) \| (-?[0-9.]+) \|$", text, re.M)
@@ -273,3 +334,31 @@ def test_human_render_mode_runs_with_a_dummy_display(monkeypatch):
         env.step(np.zeros(2))
     assert env.unwrapped._renderer.window is not None
     env.close()
+
+
+def test_integration_failure_ends_the_episode_and_keeps_the_state():
+    """A follower close to the leader with a budget of 50 substeps (it needs about 100): the
+    integrator cannot meet its tolerance, so the step ends the episode with reason
+    integration_failed, time, followers, leader and observation stay those of the step's start, and
+    nothing is NaN. The vector env fails only that lane."""
+    from confine_env.vector_env import ConfineVectorEnv
+
+    close = [[3.0, 0.0, 0.0, 0.0], [2.0, 0.1, 0.0, 0.0]]  # follower 0 is 0.5 from the leader at (3.5, 0)
+    env = ConfineEnv(n_followers=2, max_substeps=50)
+    obs0, info0 = env.reset(seed=0, options={"followers": close, "leader": [3.5, 0.0]})
+    obs, r, term, trunc, info = env.step(np.array([0.3, 0.2]))
+    assert term and not trunc and reason_name(info["termination_reason"]) == "integration_failed"
+    np.testing.assert_array_equal(obs, obs0)
+    for key in ("t", "followers", "leader", "leader_velocity", "target"):
+        np.testing.assert_array_equal(info[key], info0[key], err_msg=key)
+    assert np.isfinite(r) and np.all(np.isfinite(obs))
+    ok = ConfineEnv(n_followers=2)  # the same start with the default substep budget integrates
+    ok.reset(seed=0, options={"followers": close, "leader": [3.5, 0.0]})
+    *_, ok_info = ok.step(np.array([0.3, 0.2]))
+    assert ok_info["termination_reason"] == 0 and ok_info["t"] > 0 and ok_info["substeps"] > 1
+    venv = ConfineVectorEnv(num_envs=2, n_followers=2, max_substeps=50)
+    venv.reset(seed=0)
+    venv.reset(options={"reset_mask": np.array([False, True]), "followers": close, "leader": [3.5, 0.0]})
+    _, _, vterm, _, vinfo = venv.step(np.zeros((2, 2)))
+    assert vterm.tolist() == [False, True] and vinfo["termination_reason"].tolist() == [0, 2]
+    assert vinfo["t"][0] > 0 and vinfo["t"][1] == 0

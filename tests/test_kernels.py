@@ -1,4 +1,4 @@
-"""The integrator against scipy's DOP853 (tests/reference.py), never against itself."""
+"""The integrator against scipy's DOP853 (benchmarks/reference.py), never against itself."""
 
 from __future__ import annotations
 
@@ -7,11 +7,12 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from reference import closest_leader_distance, reference_interval
 
 import confine_env  # noqa: F401
 from agents import OpenLoopLeader
+from benchmarks.reference import closest_leader_distance, reference_interval
 from confine_env import kernels
+from confine_env.engine import reason_name
 from confine_env.params import Physics
 
 TOL = 1e-6
@@ -42,7 +43,7 @@ def _run_and_compare(env, actions_fn, n_steps, restart=True, track_closest=False
             closest = min(closest, closest_leader_distance(u.engine.fol[:, :, 0].T, leader0, velocity, sc.dt,
                                                            ph.A, ph.k, ph.alpha))
         obs, _, terminated, truncated, info = env.step(action)
-        assert info["termination_reason"] != "integration_failed"
+        assert reason_name(info["termination_reason"]) != "integration_failed"
         worst = max(worst, float(np.max(np.abs(info["followers"] - ref))))
         if terminated or truncated:
             break
@@ -187,3 +188,19 @@ def test_threads_are_bit_identical_to_one_thread():
     np.testing.assert_array_equal(one, two)
     np.testing.assert_array_equal(h1, h2)
     np.testing.assert_array_equal(n1, n2)
+
+
+def test_threads_leave_numba_thread_count_as_it_was():
+    import numba
+
+    saved = numba.get_num_threads()
+    B = 200
+    fol = np.ascontiguousarray(np.random.default_rng(3).uniform(-0.4, 0.4, (4, 2, B)))
+    args = kernels.kernel_args(Physics(), 2, 1e-10, 1e-10)
+    try:
+        numba.set_num_threads(1)
+        kernels.integrate_interval(fol, np.ones((2, B)), np.zeros((2, B)), 0.02, np.full(B, 0.02), args,
+                                   threads=2)
+        assert numba.get_num_threads() == 1
+    finally:
+        numba.set_num_threads(saved)

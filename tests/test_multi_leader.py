@@ -21,7 +21,7 @@ from pettingzoo.test import (  # noqa: E402
     state_test,
 )
 
-from confine_env import kernels, multi_leader_v0  # noqa: E402
+from confine_env import kernels, multi_leader_v1  # noqa: E402
 from confine_env.params import Physics  # noqa: E402
 
 
@@ -33,37 +33,37 @@ def _no_warnings(fn, *args, **kwargs):
 
 
 def test_parallel_api():
-    _no_warnings(parallel_api_test, multi_leader_v0.parallel_env(n_leaders=3), num_cycles=200)
+    _no_warnings(parallel_api_test, multi_leader_v1.parallel_env(n_leaders=3), num_cycles=200)
 
 
 def test_parallel_seed():
-    _no_warnings(parallel_seed_test, lambda: multi_leader_v0.parallel_env(n_leaders=2), num_cycles=50)
+    _no_warnings(parallel_seed_test, lambda: multi_leader_v1.parallel_env(n_leaders=2), num_cycles=50)
 
 
 def test_max_cycles():
-    _no_warnings(max_cycles_test, multi_leader_v0)
+    _no_warnings(max_cycles_test, multi_leader_v1)
 
 
 def test_aec_api_seed_and_render(monkeypatch):
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
-    _no_warnings(api_test, multi_leader_v0.env(n_leaders=2), num_cycles=50)
-    _no_warnings(seed_test, lambda: multi_leader_v0.env(n_leaders=2), num_cycles=50)
-    _no_warnings(render_test, lambda render_mode=None: multi_leader_v0.env(render_mode=render_mode))
+    _no_warnings(api_test, multi_leader_v1.env(n_leaders=2), num_cycles=50)
+    _no_warnings(seed_test, lambda: multi_leader_v1.env(n_leaders=2), num_cycles=50)
+    _no_warnings(render_test, lambda render_mode=None: multi_leader_v1.env(render_mode=render_mode))
 
 
 def test_state():
-    _no_warnings(state_test, multi_leader_v0.env(n_leaders=2), multi_leader_v0.parallel_env(n_leaders=2))
+    _no_warnings(state_test, multi_leader_v1.env(n_leaders=2), multi_leader_v1.parallel_env(n_leaders=2))
 
 
 def test_spaces_are_the_same_objects():
-    env = multi_leader_v0.parallel_env(n_leaders=2)
+    env = multi_leader_v1.parallel_env(n_leaders=2)
     assert env.observation_space("leader_0") is env.observation_space("leader_0")
     assert env.action_space("leader_1") is env.action_space("leader_1")
     assert env.state_space is env.state_space
 
 
 def test_pickle_and_bit_identical_seeding():
-    a, b = multi_leader_v0.parallel_env(n_leaders=2), multi_leader_v0.parallel_env(n_leaders=2)
+    a, b = multi_leader_v1.parallel_env(n_leaders=2), multi_leader_v1.parallel_env(n_leaders=2)
     oa, _ = a.reset(seed=5)
     ob, _ = b.reset(seed=5)
     rng = np.random.default_rng(0)
@@ -79,7 +79,7 @@ def test_pickle_and_bit_identical_seeding():
 
 
 def test_leaders_start_phased_and_share_the_reward():
-    env = multi_leader_v0.parallel_env(n_leaders=4)
+    env = multi_leader_v1.parallel_env(n_leaders=4)
     env.reset(seed=0)
     rel = env.engine.leader[:, :, 0].T - env.engine.target_pos[:, 0]
     angles = np.sort(np.mod(np.arctan2(rel[:, 1], rel[:, 0]), 2 * np.pi))
@@ -103,7 +103,7 @@ def test_forces_of_several_leaders_add_up():
 
 
 def test_bad_actions_raise():
-    env = multi_leader_v0.parallel_env()
+    env = multi_leader_v1.parallel_env()
     env.reset(seed=0)
     with pytest.raises(ValueError, match="leader_0"):
         env.step({"leader_0": np.array([np.nan, 0.0])})
@@ -114,7 +114,7 @@ def test_bad_actions_raise():
 def test_phased_open_loop_leaders_follow_their_paths_and_keep_out():
     from agents import PhasedOpenLoopLeaders
 
-    env = multi_leader_v0.parallel_env(n_leaders=3, horizon=5.0)
+    env = multi_leader_v1.parallel_env(n_leaders=3, horizon=5.0)
     leaders = PhasedOpenLoopLeaders.from_env(env, direction=-1)
     env.reset(seed=0)
     k = 0
@@ -127,14 +127,72 @@ def test_phased_open_loop_leaders_follow_their_paths_and_keep_out():
         assert all(info["cost"] == 0.0 for info in infos.values())
 
 
-def test_roa_with_several_leaders_runs():
+def _phased_episode(n_leaders, seed, direction, options=None, **kw):
+    """One multi-leader episode of the phased open-loop leaders: (success, return, per-step follower
+    distances / R, keep-out violation time)."""
+    from agents import PhasedOpenLoopLeaders
+
+    env = multi_leader_v1.parallel_env(n_leaders=n_leaders, **kw)
+    leaders = PhasedOpenLoopLeaders.from_env(env, direction=direction)
+    env.reset(seed=seed, options=options)
+    sc, k, total, errs, violation, terminated = env.scenario, 0, 0.0, [], 0.0, False
+    while env.agents:
+        _, rewards, terms, _, infos = env.step(leaders.actions(k))
+        k += 1
+        info = infos["leader_0"]
+        total += rewards["leader_0"]
+        errs.append(np.linalg.norm(info["followers"][:, :2] - info["target"], axis=1) / sc.physics.R)
+        violation += sc.dt * max(i["cost"] for i in infos.values())
+        terminated = terms["leader_0"]
+    return bool(info["confined"]) and not terminated, total, np.array(errs), violation
+
+
+def test_roa_with_several_leaders_matches_multi_leader_episodes():
+    """The batched ROA estimator with M = 2 phased leaders agrees draw by draw with episodes of the
+    PettingZoo env started from the same draws, and the radius decides some draws each way."""
     from agents import PhasedOpenLoopLeaders
     from confine_env import make_scenario
+    from confine_env.engine import sample_followers
     from confine_env.roa import confinement_probability
 
     sc = make_scenario("case1", n_leaders=2, horizon=5.0)
-    res = confinement_probability(sc, PhasedOpenLoopLeaders(sc, direction=-1), 0.05, samples=20)
-    assert 0.0 <= res.fraction <= 1.0
+    res = confinement_probability(sc, PhasedOpenLoopLeaders(sc, direction=-1), 0.15, samples=12, seed=4,
+                                  batch_size=5)
+    rng = np.random.default_rng(4)
+    center = sc.trajectory.position(np.zeros(1))[:, 0]
+    wins = [_phased_episode(2, 0, -1, {"followers": sample_followers([rng], sc.n_followers, 0.15, center)[0]},
+                            horizon=5.0)[0] for _ in range(12)]
+    assert res.successes == sum(wins) and res.samples == 12
+    assert 0 < res.successes < 12
+
+
+def test_evaluate_on_the_multi_leader_env_reports_the_episodes_metrics(tmp_path):
+    """``evaluate(..., n_leaders=2)``: every metric in the rows, results.json and table.md is the one
+    computed here from PettingZoo episodes with the same seeds (10000, 10001, 10002)."""
+    pytest.importorskip("stable_baselines3")
+    import json
+
+    from baselines.evaluate import evaluate, format_table
+    from confine_env.roa import wilson_interval
+
+    rows = evaluate(["open_loop:cw", "open_loop:ccw"], episodes=3, out=str(tmp_path), n_leaders=2, horizon=2.0)
+    assert [r.policy for r in rows] == ["open_loop:cw (M=2)", "open_loop:ccw (M=2)"]
+    for row, direction in zip(rows, (-1, 1)):
+        eps = [_phased_episode(2, 10_000 + e, direction, horizon=2.0) for e in range(3)]
+        wins = sum(e[0] for e in eps)
+        returns = np.array([e[1] for e in eps])
+        assert (row.episodes, row.success_rate) == (3, wins / 3)
+        assert (row.success_ci_low, row.success_ci_high) == pytest.approx(wilson_interval(wins, 3))
+        assert row.mean_return == pytest.approx(returns.mean(), rel=1e-12)
+        assert row.std_return == pytest.approx(returns.std(), rel=1e-9, abs=1e-12)
+        assert row.mean_tracking_error == pytest.approx(np.mean([e[2].mean() for e in eps]), rel=1e-12)
+        assert row.max_tracking_error == pytest.approx(np.mean([e[2].max() for e in eps]), rel=1e-12)
+        assert row.keepout_violation_time == pytest.approx(np.mean([e[3] for e in eps]), abs=1e-12)
+    assert rows[0].mean_tracking_error != rows[1].mean_tracking_error
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["episodes"] == 3 and saved["seed"] == 10_000
+    assert [r["mean_return"] for r in saved["results"]] == [r.mean_return for r in rows]
+    assert (tmp_path / "table.md").read_text() == format_table(rows) + "\n"
 
 
 def test_shared_policy_ppo_with_a_seed_is_reproducible():
@@ -148,20 +206,11 @@ def test_shared_policy_ppo_with_a_seed_is_reproducible():
         assert torch.equal(value, b.policy.state_dict()[key]), key
 
 
-def test_evaluate_compares_on_the_multi_leader_env(tmp_path):
-    pytest.importorskip("stable_baselines3")
-    from baselines.evaluate import evaluate
-
-    rows = evaluate(["open_loop:cw", "open_loop:ccw"], episodes=2, out=str(tmp_path), n_leaders=2, horizon=1.0)
-    assert [r.policy for r in rows] == ["open_loop:cw (M=2)", "open_loop:ccw (M=2)"]
-    assert (tmp_path / "table.md").exists() and (tmp_path / "results.json").exists()
-
-
 def test_residual_with_zero_correction_is_the_phased_open_loop():
     from agents import PhasedOpenLoopLeaders
 
-    plain = multi_leader_v0.parallel_env(n_leaders=3, horizon=2.0)
-    resid = multi_leader_v0.parallel_env(n_leaders=3, horizon=2.0, residual=-1)
+    plain = multi_leader_v1.parallel_env(n_leaders=3, horizon=2.0)
+    resid = multi_leader_v1.parallel_env(n_leaders=3, horizon=2.0, residual=-1)
     leaders = PhasedOpenLoopLeaders.from_env(plain, direction=-1)
     plain.reset(seed=2)
     resid.reset(seed=2)

@@ -14,16 +14,6 @@ from agents import OpenLoopLeader
 ENV_ID = "confine_env/Confine-v0"
 
 
-def test_evaluate_policy_runs():
-    sb3 = pytest.importorskip("stable_baselines3.common.evaluation")
-    from stable_baselines3.common.monitor import Monitor
-
-    evaluate_policy = sb3.evaluate_policy
-    env = Monitor(gym.make(ENV_ID, horizon=5.0))
-    mean, std = evaluate_policy(OpenLoopLeader.from_env(env, direction=-1), env, n_eval_episodes=2)
-    assert np.isfinite(mean) and mean > 0
-
-
 @pytest.mark.parametrize("scenario, direction", [("case1", 1), ("case1", -1), ("case2", -1), ("pheeno", 1)])
 def test_leader_is_on_the_closed_form_path_at_every_instant(scenario, direction):
     env = gym.make(ENV_ID, scenario=scenario).unwrapped
@@ -48,10 +38,30 @@ def test_leader_is_on_the_closed_form_path_at_every_instant(scenario, direction)
     assert min_chord >= R
 
 
-def test_chord_sags_by_the_documented_amount():
-    sc = gym.make(ENV_ID).unwrapped.scenario
-    sag = sc.orbit_radius * (1 - math.cos(sc.omega * sc.dt / 2))
-    assert math.isclose(sc.orbit_radius - sag, sc.physics.R, rel_tol=1e-8)
+@pytest.mark.parametrize("scenario, omega", [("case1", 10.0), ("case1", 14.5), ("pheeno", None)])
+def test_orbit_chords_graze_R_and_never_enter_it(scenario, omega):
+    """The open-loop leader's chords, sampled densely (not the sag formula): each chord of the default
+    orbit comes within R of the (moving) target to 1e-6 R and never closer, so the orbit radius is
+    the smallest that keeps the Definition's keep-out; a 0.1% smaller orbit enters the R disc."""
+    kw = {} if omega is None else {"omega": omega, "leader_max_speed": 30.0}
+    env = gym.make(ENV_ID, scenario=scenario, **kw).unwrapped
+    sc = env.scenario
+    R = sc.physics.R
+    s = np.linspace(0.0, 1.0, 20001)[:, None, None]
+    for radius, grazes in ((sc.orbit_radius, True), (0.999 * sc.orbit_radius, False)):
+        leader = OpenLoopLeader(sc, direction=-1, radius=radius)
+        _, info = env.reset(seed=0, options={"leader": leader.leader_position(0.0)[:, 0]})
+        rel = [info["leader"] - info["target"]]
+        for k in range(40):  # the leader and target positions the env produces
+            *_, info = env.step(leader.action(k))
+            rel.append(info["leader"] - info["target"])
+        rel = np.array(rel)
+        a, b = rel[:-1], rel[1:]  # each chord's ends, relative to the target
+        closest = np.min(np.linalg.norm(a[None] + s * (b - a)[None], axis=2), axis=0) / R
+        if grazes:
+            assert np.all(closest >= 1.0 - 1e-9) and np.all(closest < 1.0 + 1e-6), closest
+        else:
+            assert np.all(closest < 1.0)
 
 
 def test_too_fast_orbit_raises():
@@ -77,7 +87,7 @@ def test_batched_predict_and_episode_start():
 
 def test_direction_matters_in_case1():
     """Erratum 1: from rest at the target, clockwise confines in Case 1 and counter-clockwise does not."""
-    from confine_env.reproduce import simulate
+    from baselines.reproduce import simulate
 
     cw = simulate("case1", -1, seed=0, init_radius=0.0).summary()
     ccw = simulate("case1", 1, seed=0, init_radius=0.0).summary()
@@ -108,3 +118,84 @@ def test_residual_correction_is_added_and_clipped():
         gym.make(ENV_ID, residual=2)
     with pytest.raises(ValueError, match="leader_start_phase"):
         gym.make(ENV_ID, residual=1, leader_start_phase=None)
+
+
+def _episode(env, act, seed: int = 0):
+    """One full episode; ``act(k, obs)`` gives the action. Returns (last info, return, steps)."""
+    obs, info = env.reset(seed=seed)
+    total = 0.0
+    for k in range(env.unwrapped.scenario.max_steps):
+        obs, reward, term, trunc, info = env.step(act(k, obs))
+        total += reward
+        if term or trunc:
+            break
+    return info, total, k + 1
+
+
+def test_predict_without_state_plays_the_paper_leader():
+    """The SB3 tutorial loop (``action, _ = model.predict(obs)``, no state passed back) plays the
+    step-indexed leader's episode exactly: `confine reproduce`'s case1 cw row (seed 0) confines."""
+    env = gym.make(ENV_ID)
+    leader = OpenLoopLeader.from_env(env, direction=-1)
+    indexed = _episode(env, lambda k, obs: leader.action(k))
+    stateless = _episode(env, lambda k, obs: leader.predict(obs)[0])
+    assert indexed[0]["confined"] and stateless[0]["confined"]
+    assert stateless[1:] == indexed[1:]  # the same return over the same full horizon
+    np.testing.assert_array_equal(stateless[0]["followers"], indexed[0]["followers"])
+    err = np.linalg.norm(stateless[0]["followers"][:, :2] - stateless[0]["target"], axis=1).max()
+    assert err < 1.0
+
+
+def test_evaluate_policy_gives_the_paper_result():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    venv = DummyVecEnv([lambda: Monitor(gym.make(ENV_ID))])
+    venv.seed(0)
+    ends = []
+
+    def record(local, _globals):
+        if local["dones"][local["i"]]:
+            ends.append(local["info"]["confined"])
+
+    returns, lengths = evaluate_policy(OpenLoopLeader.from_env(venv.envs[0], direction=-1), venv,
+                                       n_eval_episodes=1, return_episode_rewards=True, callback=record)
+    env = gym.make(ENV_ID)
+    leader = OpenLoopLeader.from_env(env, direction=-1)
+    _, total, steps = _episode(env, lambda k, obs: leader.action(k))
+    assert ends == [True]
+    assert lengths == [steps] and returns[0] == pytest.approx(total, rel=1e-6)
+
+
+def test_predict_without_state_off_the_path_raises():
+    env = gym.make(ENV_ID)
+    leader = OpenLoopLeader.from_env(env, direction=-1)
+    obs, _ = env.reset(seed=0)
+    obs, *_ = env.step(leader.action(0))
+    bumped = obs.copy()
+    bumped[0] += 1e-3  # the leader is not where the path puts it at any step
+    with pytest.raises(ValueError, match="on no step of the open-loop path"):
+        leader.predict(bumped)
+    with pytest.raises(ValueError, match="state"):
+        OpenLoopLeader.from_env(env, direction=1).predict(obs)  # the other direction's path
+
+
+def test_phased_leaders_predict_without_state():
+    pytest.importorskip("pettingzoo")
+    from agents import PhasedOpenLoopLeaders
+    from confine_env import multi_leader_v1
+
+    env = multi_leader_v1.parallel_env(n_leaders=3, horizon=2.0)
+    leaders = PhasedOpenLoopLeaders.from_env(env, direction=-1)
+    obs, _ = env.reset(seed=0)
+    k = 0
+    while env.agents:
+        actions, _ = leaders.predict(obs["leader_0"])  # leader 0's view locates the step for all
+        want = leaders.actions(k)
+        for j, agent in enumerate(env.possible_agents):
+            np.testing.assert_array_equal(actions[j], want[agent])
+        obs, *_ = env.step(want)
+        k += 1
+    assert k == env.scenario.max_steps

@@ -10,7 +10,8 @@ import pytest
 
 import confine_env.scenarios as scenarios_module
 from confine_env import make_scenario, scenario_names
-from confine_env.params import Physics, Scenario
+from confine_env.params import Integrator, Physics, RewardOptions, Robot, Scenario
+from confine_env.scenarios import ROBOTS, flat_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -26,25 +27,30 @@ def _value(cell: str) -> float:
     return float(cell.split()[0])
 
 
-@pytest.mark.parametrize("source", ["module", "readme"])
+@pytest.mark.parametrize("source", ["module", "docs"])
 def test_documented_defaults_equal_code(source):
-    text = scenarios_module.__doc__ if source == "module" else (ROOT / "README.md").read_text()
+    text = scenarios_module.__doc__ if source == "module" else (ROOT / "docs" / "environment.md").read_text()
     table = _table(text)
-    documented_fields = set(table)
     for name in scenario_names():
-        sc = make_scenario(name)
+        flat = flat_parameters(make_scenario(name), robot=ROBOTS[name])
         for field, row in table.items():
-            code = getattr(sc.physics, field) if hasattr(sc.physics, field) else getattr(sc, field)
-            assert math.isclose(_value(row[name]), float(code), rel_tol=1e-5), (name, field, row[name], code)
-    numeric = {f for f in Scenario.__dataclass_fields__
-               if f not in {"name", "physics", "trajectory", "horizon", "residual", "terminate_on_violation",
-                         "follower_model", "robot_max_speed", "robot_max_turn_rate", "robot_heading_reference"}}
-    numeric |= {f for f in Physics.__dataclass_fields__ if f != "graph"}
-    assert numeric == documented_fields  # every numeric parameter is documented
+            assert math.isclose(_value(row[name]), float(flat[field]), rel_tol=1e-5), (name, field, row[name])
+    not_numeric = {"name", "trajectory", "horizon", "residual", "terminate_on_violation", "terminate_on_keepout",
+                   "graph", "robot_max_speed", "robot_max_turn_rate", "robot_heading_reference"}
+    numeric = set(flat_parameters(make_scenario("case1"))) - not_numeric
+    assert numeric == set(table)  # every numeric parameter is documented, under its flat keyword
+
+
+def test_flat_keywords_are_the_fields_of_the_groups():
+    flat = flat_parameters(make_scenario("pheeno", follower_model="unicycle"))
+    sc = make_scenario("pheeno", follower_model="unicycle")
+    assert flat["rtol"] == sc.integrator.rtol and flat["escape_factor"] == sc.reward.escape_factor
+    assert flat["robot_sensing_period"] == sc.robot.sensing_period == ROBOTS["pheeno"].sensing_period
+    assert flat["alpha"] == sc.physics.alpha and flat["n_followers"] == sc.n_followers
 
 
 def test_dataclass_docstrings_name_every_field():
-    for cls in (Physics, Scenario):
+    for cls in (Physics, Scenario, Integrator, RewardOptions, Robot):
         for field in cls.__dataclass_fields__:
             assert re.search(rf"^\s+{field}:", cls.__doc__, re.M), (cls.__name__, field)
 

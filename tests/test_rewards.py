@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from confine_env import make_scenario
 from confine_env.rewards import outcome
@@ -56,3 +59,128 @@ def test_tracking_penalty():
     far = np.array([[5.0], [0.0]])
     out = outcome(_fol([[0.5, 0], [0, 0.2], [0, 0]]), far, far, target, sc)
     assert np.isclose(out["reward"][0], 1.0 - 0.5 * (0.7 / 3))
+
+
+# ------------------------------------------------------------------ property tests against numpy
+# The reward written here from its definition (the rewards.py docstring), independently of the
+# compiled code: per lane, with d_i the follower-target distances at the step's end,
+#   r = mean_i 1[d_i < R] - outside * mean_i min(max(0, d_i / R - 1), ef - 1)
+#       - tracking * mean_i min(d_i / R, ef) - keepout * c,
+# c = 1 when some leader's straight chord (start to end, relative to the target) comes within R.
+
+def _segment_distance(a, b):
+    """Distance from the origin to the segment [a, b] (arrays (..., 2)), by cases: an end point, or
+    the foot of the perpendicular (|a x b| / |b - a|) when it falls inside the segment."""
+    ab = b - a
+    length2 = np.sum(ab * ab, axis=-1)
+    ends = np.minimum(np.linalg.norm(a, axis=-1), np.linalg.norm(b, axis=-1))
+    inside = (np.sum(-a * ab, axis=-1) > 0) & (np.sum(b * ab, axis=-1) > 0) & (length2 > 0)
+    cross = np.abs(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+    foot = np.divide(cross, np.sqrt(length2), out=np.full_like(cross, np.inf), where=length2 > 0)
+    return np.where(inside, np.minimum(foot, ends), ends)
+
+
+def _numpy_outcome(fol_xy, target, rel0, rel1, R, ef, outside, tracking, keepout, confined):
+    """fol_xy (B, N, 2), target (B, 2), rel0 / rel1 (B, M, 2) leader minus target at the step's start / end."""
+    d = np.sqrt(np.sum((fol_xy - target[:, None, :]) ** 2, axis=2))  # (B, N)
+    inside = (d < R).mean(axis=1)
+    out_term = np.minimum(np.maximum(0.0, d / R - 1.0), ef - 1.0).mean(axis=1)
+    track = np.minimum(d / R, ef).mean(axis=1)
+    lead = _segment_distance(rel0, rel1)  # (B, M)
+    cost = (lead.min(axis=1) < R).astype(float)
+    return {
+        "reward": inside - outside * out_term - tracking * track - keepout * cost,
+        "cost": cost,
+        "escaped": np.any(d > ef * R, axis=1),
+        "confined": confined & (inside == 1.0) & (cost == 0.0),
+        "leader_distance": lead.min(axis=1),
+        "leader_cost": (lead < R).astype(float).T,
+        "d": d,
+    }
+
+
+_DIRECTIONS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+
+
+@st.composite
+def _steps(draw):
+    """A batch of lanes: R, every penalty non-zero, followers at distances from 0 to beyond the escape
+    radius (exactly 0, R and ef R among them, on the axes so that the distance is exact), 1-3 leaders."""
+    R = draw(st.sampled_from([1.0, 0.5, 2.0, 38.0]))
+    ef = draw(st.sampled_from([1.5, 2.0, 3.0, 4.25]))
+    penalties = [draw(st.floats(0.01, 4.0)) for _ in range(3)]
+    b, n, m = draw(st.integers(1, 3)), draw(st.integers(1, 5)), draw(st.integers(1, 3))
+    ratio = st.one_of(st.sampled_from([0.0, 1.0, ef, 0.5, 1.25, 1.5 * ef]), st.floats(0.0, 1.6 * ef))
+    target = np.array([[draw(st.integers(-8, 8)) / 4, draw(st.integers(-8, 8)) / 4] for _ in range(b)])
+    fol = np.empty((b, n, 2))
+    for k in range(b):
+        for i in range(n):
+            u = draw(ratio)
+            if draw(st.booleans()):  # on an axis: d is exactly u R
+                fol[k, i] = target[k] + u * R * _DIRECTIONS[draw(st.integers(0, 3))]
+            else:
+                angle = draw(st.floats(0.0, 2 * np.pi))
+                fol[k, i] = target[k] + u * R * np.array([np.cos(angle), np.sin(angle)])
+    lead = st.floats(-3.0, 3.0)
+    rel0 = np.array([[[draw(lead) * R, draw(lead) * R] for _ in range(m)] for _ in range(b)])
+    rel1 = np.array([[[draw(lead) * R, draw(lead) * R] for _ in range(m)] for _ in range(b)])
+    confined = np.array([draw(st.booleans()) for _ in range(b)])
+    return R, ef, penalties, fol, target, rel0, rel1, confined
+
+
+@settings(max_examples=80, deadline=None)
+@given(case=_steps())
+def test_reward_cost_and_flags_match_numpy(case):
+    R, ef, (outside, tracking, keepout), fol_xy, target, rel0, rel1, confined = case
+    lead = _segment_distance(rel0, rel1)
+    assume(np.all(np.abs(lead - R) > 1e-9 * R))  # a chord grazing R is decided by rounding
+    sc = make_scenario("case1", R=R, escape_factor=ef, outside_penalty=outside, tracking_penalty=tracking,
+                       keepout_penalty=keepout)
+    b, n, _ = fol_xy.shape
+    fol = np.zeros((4, n, b))
+    fol[0:2] = fol_xy.transpose(2, 1, 0)
+    fol[2:4] = 7.0  # velocities play no part
+    leader = (rel1 + target[:, None, :]).transpose(2, 1, 0)
+    got = outcome(fol, rel0.transpose(2, 1, 0), leader, target.T, sc, confined=confined)
+    want = _numpy_outcome(fol_xy, target, rel0, rel1, R, ef, outside, tracking, keepout, confined)
+    np.testing.assert_allclose(got["reward"], want["reward"], rtol=1e-12, atol=1e-12)
+    for key in ("cost", "escaped", "confined", "leader_cost"):
+        np.testing.assert_array_equal(got[key], want[key], err_msg=key)
+    np.testing.assert_allclose(got["leader_distance"], want["leader_distance"], rtol=1e-12, atol=1e-12 * R)
+    # two-sided bounds: 1 at best; the capped outside term bounds it below, even on an escape
+    low = -outside * (ef - 1.0) - tracking * ef - keepout
+    assert np.all(low - 1e-12 <= got["reward"]) and np.all(got["reward"] <= 1.0 - keepout * want["cost"] + 1e-12)
+    all_in = np.all(want["d"] < R, axis=1)
+    np.testing.assert_allclose(got["reward"][all_in], (1.0 - tracking * (want["d"] / R).mean(axis=1)
+                                                       - keepout * want["cost"])[all_in], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("R", [1.0, 38.0])
+def test_distance_exactly_R_counts_as_outside_and_exactly_the_escape_radius_does_not_escape(R):
+    """The Definition is strict (d < R); escape is d > escape_factor R; a leader at exactly R is no cost."""
+    sc = make_scenario("case1", R=R, outside_penalty=0.5, tracking_penalty=0.25, keepout_penalty=2.0)
+    target = np.zeros((2, 1))
+    at_R = np.array([[R], [0.0]])
+    out = outcome(_fol([[R, 0.0]]), at_R, at_R, target, sc)
+    assert out["reward"][0] == -0.25 * 1.0 and out["cost"][0] == 0.0 and not out["confined"][0]
+    assert out["leader_distance"][0] == R
+    just_in = np.nextafter(R, 0.0)
+    out = outcome(_fol([[just_in, 0.0]]), np.array([[just_in], [0.0]]), at_R, target, sc)
+    assert out["cost"][0] == 1.0 and out["reward"][0] == pytest.approx(1.0 - 0.25 - 2.0, abs=1e-12)
+    out = outcome(_fol([[3.0 * R, 0.0]]), 3 * at_R, 3 * at_R, target, sc)
+    assert not out["escaped"][0] and out["reward"][0] == pytest.approx(-0.5 * 2.0 - 0.25 * 3.0, rel=1e-12)
+    out = outcome(_fol([[np.nextafter(3.0 * R, np.inf), 0.0]]), 3 * at_R, 3 * at_R, target, sc)
+    assert out["escaped"][0] and out["reward"][0] == pytest.approx(-0.5 * 2.0 - 0.25 * 3.0, rel=1e-12)
+
+
+def test_several_leaders_each_have_their_own_cost_and_the_lane_takes_the_closest():
+    sc = make_scenario("case1", keepout_penalty=1.5)
+    target = np.zeros((2, 1))
+    rel0 = np.array([[[3.0], [-2.0], [0.0]], [[0.0], [0.0], [4.0]]])  # (2, M=3, B=1)
+    rel1 = np.array([[[3.0], [2.0], [0.0]], [[1.0], [0.5], [1.5]]])  # leader 1's chord crosses at 0.5
+    out = outcome(_fol([[0.2, 0.0]]), rel0, rel1, target, sc)
+    np.testing.assert_array_equal(out["leader_cost"][:, 0], [0.0, 1.0, 0.0])
+    assert out["cost"][0] == 1.0
+    # leader 1 moves from (-2, 0) to (2, 0.5): its chord passes the target at 1 / sqrt(16.25)
+    np.testing.assert_allclose(out["leader_distance"][0], 1.0 / np.sqrt(16.25), rtol=1e-12)
+    assert out["reward"][0] == pytest.approx(1.0 - 1.5)

@@ -49,8 +49,8 @@ def test_matches_single_env_episodes():
     rng = np.random.default_rng(4)
     wins = 0
     for _ in range(12):
-        followers, lead = env.engine.initial_state(rng, {"init_radius": 0.15})
-        _, info = env.reset(options={"followers": followers, "leader": lead})
+        followers, leaders = env.engine.draw_initial_states([rng], {"init_radius": 0.15})
+        _, info = env.reset(options={"followers": followers[0], "leader": leaders[0, 0]})
         for k in range(sc.max_steps):
             _, _, term, trunc, info = env.step(leader.action(k))
             if term or trunc:
@@ -60,14 +60,20 @@ def test_matches_single_env_episodes():
 
 
 def test_cli_json():
-    out = subprocess.run([sys.executable, "-m", "confine_env.cli", "roa", "--scenario", "case1", "--radius", "0.05",
+    out = subprocess.run([sys.executable, "-m", "baselines.cli", "roa", "--scenario", "case1", "--radius", "0.05",
                           "--radius", "0.3", "--samples", "16", "--seed", "0", "--direction", "-1", "--json",
                           "--no-progress"], capture_output=True, text=True, check=True)
     rows = [json.loads(line) for line in out.stdout.strip().splitlines()]
     assert [r["radius"] for r in rows] == [0.05, 0.3]
-    for r in rows:
+    sc = make_scenario("case1")
+    leader = OpenLoopLeader(sc, direction=-1)
+    results = [confinement_probability(sc, leader, r, samples=16, seed=0) for r in (0.05, 0.3)]
+    for r, res in zip(rows, results):
         assert set(r) == {"radius", "samples", "fraction", "ci_low", "ci_high", "r50"}
-        assert r["ci_low"] <= r["fraction"] <= r["ci_high"]
+        assert (r["samples"], r["fraction"]) == (16, res.fraction)
+        assert (r["ci_low"], r["ci_high"]) == pytest.approx(wilson_interval(res.successes, 16))
+        assert r["r50"] == r50([0.05, 0.3], [x.fraction for x in results])
+    assert rows[0]["fraction"] > rows[1]["fraction"]  # the small ball is confined more often
 
 
 def test_bad_inputs():

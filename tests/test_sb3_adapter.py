@@ -7,7 +7,10 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecCheckNan, VecMonitor, VecNormalize
 
+from confine_env.env import ConfineEnv
 from confine_env.sb3_vec_env import ConfineSB3VecEnv
+
+ESCAPING = [[2.0, 0.0, -3.0, 0.0]]  # one follower running away from the leader: escapes after about 50 steps
 
 
 def test_vecenv_contract():
@@ -24,6 +27,79 @@ def test_vecenv_contract():
         assert info["TimeLimit.truncated"] is True
         assert info["terminal_observation"].shape == (18,)
     np.testing.assert_allclose(obs[:, 0], venv.scenario.orbit_radius, rtol=1e-6)  # already reset: leader at its start
+
+
+def _same_step_reference(seed, actions, lane, escaping, **kw):
+    """A ConfineEnv replaying one lane with SB3's same-step autoreset: per step (obs after the
+    autoreset, reward, terminated, truncated, last obs and info of the ended episode or None)."""
+    env = ConfineEnv(**kw)
+    env.reset(seed=seed + lane)
+    if escaping:
+        env.reset(options={"followers": ESCAPING})
+    out = []
+    for a in actions:
+        obs, r, te, tr, info = env.step(a[lane])
+        final = None
+        if te or tr:
+            final = (obs, info)
+            obs, _ = env.reset()
+        out.append((obs, r, te, tr, final))
+    return out
+
+
+def _check_sb3_steps(horizon, actions, escaping_lanes):
+    n = actions.shape[1]
+    kw = {"n_followers": 1, "horizon": horizon}
+    venv = ConfineSB3VecEnv(num_envs=n, **kw)
+    venv.seed(20)
+    venv.reset()
+    mask = np.isin(np.arange(n), escaping_lanes)
+    # once (indices=[0]): reset the masked lanes from ESCAPING, their streams going on
+    venv.env_method("reset", options={"reset_mask": mask, "followers": ESCAPING}, indices=[0])
+    refs = [_same_step_reference(20, actions, lane, lane in escaping_lanes, **kw) for lane in range(n)]
+    flags = {lane: [] for lane in range(n)}
+    for k, a in enumerate(actions):
+        venv.step_async(a)
+        obs, rew, dones, infos = venv.step_wait()
+        assert rew.dtype == np.float32 and dones.dtype == bool
+        for lane, ref in enumerate(refs):
+            s_obs, s_r, s_te, s_tr, final = ref[k]
+            np.testing.assert_array_equal(obs[lane], s_obs)
+            assert rew[lane] == np.float32(s_r) and dones[lane] == (s_te or s_tr)
+            if final is None:
+                assert infos[lane] == {}
+                continue
+            assert {"terminal_observation", "TimeLimit.truncated", "confined", "termination_reason"} <= set(infos[lane])
+            np.testing.assert_array_equal(infos[lane]["terminal_observation"], final[0])
+            assert not np.array_equal(infos[lane]["terminal_observation"], obs[lane])
+            assert infos[lane]["TimeLimit.truncated"] is (s_tr and not s_te)
+            assert infos[lane]["confined"] is bool(final[1]["confined"])
+            assert infos[lane]["termination_reason"] == final[1]["termination_reason"]
+            flags[lane].append((k, s_te, s_tr, infos[lane]["TimeLimit.truncated"]))
+    return flags
+
+
+def test_terminal_observation_and_time_limit_truncated_for_an_escape_and_a_horizon_end():
+    """Lane 0 escapes before the horizon (terminated: no bootstrap, TimeLimit.truncated False); lanes 1
+    and 2 reach the horizon (80 steps: TimeLimit.truncated True). terminal_observation is exactly the
+    last observation of a ConfineEnv with the same seed and actions, the returned obs its reset."""
+    actions = np.random.default_rng(3).uniform(-0.2, 0.2, (100, 3, 2))
+    flags = _check_sb3_steps(1.6, actions, escaping_lanes=[0])
+    assert len(flags[0]) == 1 and flags[0][0][0] < 79 and flags[0][0][1:] == (True, False, False)
+    assert flags[1] == flags[2] == [(79, False, True, True)]
+
+
+def test_an_escape_on_the_last_step_is_not_a_time_limit_truncation():
+    """Terminated and truncated on the same step: SB3 must not bootstrap, TimeLimit.truncated False."""
+    env = ConfineEnv(n_followers=1)
+    env.reset(seed=20)
+    env.reset(options={"followers": ESCAPING})
+    n = 1
+    while not env.step(np.zeros(2))[2]:
+        n += 1
+    flags = _check_sb3_steps(n * env.scenario.dt, np.zeros((n, 2, 2)), escaping_lanes=[0])
+    assert flags[0] == [(n - 1, True, True, False)]  # escaped on the horizon's step
+    assert flags[1] == [(n - 1, False, True, True)]
 
 
 def test_seed_is_applied_at_next_reset():

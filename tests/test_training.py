@@ -1,9 +1,13 @@
-"""SB3 training scripts: smoke run, save/load, resume after a kill, rl-zoo3, the shipped model."""
+"""SB3 training scripts: smoke run, save/load, resume after a kill, rl-zoo3, the shipped model.
+
+The documented full training run (``confine train --seed 0``) is a CI stage of its own, with the
+README's success interval asserted: ``tools/training_recipe.py``."""
 
 from __future__ import annotations
 
 import glob
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -11,25 +15,47 @@ import time
 
 import numpy as np
 import pytest
-from stable_baselines3 import PPO
+import torch
+from stable_baselines3 import PPO, SAC
 
 from baselines.evaluate import SHIPPED_MODEL, evaluate
 from baselines.train import train
+from confine_env.env import ConfineEnv
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SMALL = {"n_steps": 64, "batch_size": 256, "n_epochs": 2}
 
 
-def test_ppo_smoke_run_and_save_load_give_identical_predictions(tmp_path):
-    run = train("ppo", seed=1, timesteps=1024, n_envs=8, run_dir=str(tmp_path / "run"), eval_episodes=2,
-                checkpoint_every=512, progress=False, hyperparams=SMALL, env_kwargs={"horizon": 1.0})
-    for name in ("config.yml", "command.txt", "model.zip"):
-        assert os.path.exists(os.path.join(run, name)), name
-    model = PPO.load(os.path.join(run, "model.zip"), device="cpu")
-    again = PPO.load(os.path.join(run, "model.zip"), device="cpu")
-    obs = np.random.default_rng(0).uniform(-1, 1, (32, 18)).astype(np.float32)
-    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], again.predict(obs, deterministic=True)[0])
-    assert model.num_timesteps >= 1024
+def test_ppo_smoke_run_saves_the_trained_policy_and_its_normalisation(tmp_path):
+    """A run with VecNormalize: ``load_sb3_policy`` (what ``confine evaluate`` uses) applies the saved
+    statistics exactly as SB3's VecNormalize does, the statistics were really learned (not the
+    identity), and a second run with the same seed saves the same weights while another seed does not."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from agents.sb3 import load_sb3_policy
+
+    def run(seed, name):
+        return train("ppo", seed=seed, timesteps=1024, n_envs=8, run_dir=str(tmp_path / name), eval_episodes=2,
+                     checkpoint_every=512, progress=False, hyperparams={**SMALL, "normalize": True},
+                     env_kwargs={"horizon": 1.0})
+
+    path = run(1, "a")
+    for name in ("config.yml", "command.txt", "model.zip", "vecnormalize.pkl"):
+        assert os.path.exists(os.path.join(path, name)), name
+    policy = load_sb3_policy(os.path.join(path, "model.zip"))
+    assert policy.model.num_timesteps >= 1024
+    stats = VecNormalize.load(os.path.join(path, "vecnormalize.pkl"), DummyVecEnv([lambda: ConfineEnv()]))
+    assert stats.obs_rms.count > 1024 and np.abs(stats.obs_rms.mean).max() > 0.05  # learned, not the identity
+    obs = np.random.default_rng(0).uniform(-2, 2, (64, 18)).astype(np.float32)
+    np.testing.assert_allclose(policy.normalize(obs), stats.normalize_obs(obs), rtol=1e-6, atol=1e-6)
+    want = policy.model.predict(stats.normalize_obs(obs), deterministic=True)[0]
+    np.testing.assert_array_equal(policy.predict(obs, deterministic=True)[0], want)
+    assert not np.array_equal(policy.model.predict(obs, deterministic=True)[0], want)  # normalising matters
+    same = PPO.load(os.path.join(run(1, "b"), "model.zip"), device="cpu").policy.state_dict()
+    other = PPO.load(os.path.join(run(2, "c"), "model.zip"), device="cpu").policy.state_dict()
+    weights = policy.model.policy.state_dict()
+    assert all(torch.equal(weights[k], same[k]) for k in weights)
+    assert not all(torch.equal(weights[k], other[k]) for k in weights)
 
 
 def test_resume_after_kill(tmp_path):
@@ -63,30 +89,58 @@ def test_rl_zoo3_tiny_run(tmp_path):
 
 
 def test_shipped_model_loads_and_evaluates(tmp_path):
+    """The shipped model through ``evaluate`` (its residual mode read from ppo_case1.config.yml) gives
+    the returns and successes of single-env episodes played here with the same seeds; it beats the
+    zero-correction residual, i.e. the model's corrections matter."""
+    from agents.loading import load_policy
+
     assert os.path.exists(SHIPPED_MODEL), "baselines/models/ppo_case1.zip is missing"
-    rows = evaluate([SHIPPED_MODEL, "open_loop:cw"], episodes=2, out=str(tmp_path), gif=True, horizon=5.0)
-    assert len(rows) == 2 and all(np.isfinite(r.mean_return) for r in rows)
+    rows = evaluate([SHIPPED_MODEL, "open_loop:cw"], episodes=2, out=str(tmp_path), gif=True, horizon=5.0,
+                    init_radius=0.3)
     for name in ("results.json", "table.md", "episodes.png", "episode.gif"):
         assert os.path.exists(tmp_path / name)
-
-
-@pytest.mark.slow
-def test_documented_training_run(tmp_path):
-    """The README's full training command (about 10 minutes on 2 cores); opt in with -m slow."""
-    run = train("ppo", seed=0, run_dir=str(tmp_path / "full"), progress=False)
-    assert os.path.exists(os.path.join(run, "model.zip"))
+    policy = load_policy(SHIPPED_MODEL, None)
+    returns, wins, zero_returns = [], 0, []
+    for e in range(2):
+        for act, out in ((lambda o: policy.predict(o, deterministic=True)[0], returns), (lambda o: np.zeros(2),
+                                                                                         zero_returns)):
+            env = ConfineEnv(residual=-1, residual_scale=0.5, horizon=5.0, init_radius=0.3)
+            obs, _ = env.reset(seed=10_000 + e)
+            total, term, trunc = 0.0, False, False
+            while not (term or trunc):
+                obs, r, term, trunc, info = env.step(act(obs))
+                total += r
+            out.append(total)
+            if out is returns:
+                wins += bool(info["confined"]) and not term
+    assert rows[0].mean_return == pytest.approx(np.mean(returns), rel=1e-9)
+    assert rows[0].success_rate == wins / 2
+    assert np.mean(returns) != pytest.approx(np.mean(zero_returns))
 
 
 def test_sac_smoke_run_with_replay_buffer_checkpoint(tmp_path):
+    """SAC checkpoints its replay buffer; resuming from the 200-step checkpoint loads it, so the
+    final buffer holds both halves of the run, not only the resumed half."""
+    from stable_baselines3.common.buffers import ReplayBuffer
+
     run = train("sac", seed=0, timesteps=400, n_envs=2, run_dir=str(tmp_path / "sac"), eval_episodes=1,
                 checkpoint_every=200, progress=False, env_kwargs={"horizon": 1.0},
                 hyperparams={"learning_starts": 100, "buffer_size": 2000, "batch_size": 32, "train_freq": 1,
                              "gradient_steps": 1})
+    ckpt = os.path.join(run, "checkpoints")
     assert os.path.exists(os.path.join(run, "model.zip"))
-    assert glob.glob(os.path.join(run, "checkpoints", "model_replay_buffer_*_steps.pkl"))
-    # resume finds the buffer and the statistics under CheckpointCallback's names
+    assert os.path.exists(os.path.join(ckpt, "model_replay_buffer_200_steps.pkl"))
+    for path in glob.glob(os.path.join(ckpt, "model*_400_steps*")):  # back to the mid-run checkpoint
+        os.remove(path)
+    os.remove(os.path.join(run, "model.zip"))
     run = train(resume=run, progress=False)
-    assert os.path.exists(os.path.join(run, "model.zip"))
+    model = SAC.load(os.path.join(run, "model.zip"), device="cpu")
+    assert model.num_timesteps == 400
+    with open(os.path.join(ckpt, "model_replay_buffer_400_steps.pkl"), "rb") as f:
+        buffer: ReplayBuffer = pickle.load(f)
+    # 99 rows from the checkpoint (SB3 saves at step 200 before storing that step's transition) and
+    # 100 from the resumed half; without the buffer it would hold 100
+    assert buffer.size() == 199
 
 
 def test_resume_skips_a_checkpoint_cut_short_by_a_kill(tmp_path):

@@ -60,7 +60,7 @@ def _paths(follower_model, steps=400, **kw):
 
 
 def test_fast_heading_loop_without_deadband_approaches_the_holonomic_follower():
-    holo = _paths("point", robot_sensing_period=0.0)
+    holo = _paths("point")
     common = {"robot_min_speed": 0.0, "robot_sensing_period": 0.0, "robot_heading_reference": "desired_velocity",
               "robot_substeps": 100}
     fast = _paths("unicycle", robot_heading_kp=200.0, robot_heading_ki=0.0, **common)
@@ -80,10 +80,35 @@ def test_bad_robot_parameters_raise():
         gym.make(ENV_ID, robot_heading_reference="north")
 
 
-def test_reproduce_pheeno_writes_figure_and_confirms_the_claims(tmp_path):
-    from confine_env.reproduce import reproduce_pheeno
+def test_reproduce_pheeno_reports_the_episodes_it_plots(tmp_path):
+    """`confine reproduce --experiment pheeno`: every number in the returned rows and pheeno.json is
+    the one measured here on ConfineEnv episodes (the holonomic follower at the orbit's centre, the
+    robot 10 cm from it, the counter-clockwise open-loop leader), and the paper's claims hold."""
+    import json
 
-    holo, robot = reproduce_pheeno(out=str(tmp_path))
-    assert (tmp_path / "pheeno.png").exists() and (tmp_path / "pheeno.json").exists()
+    from baselines.reproduce import format_pheeno_table, reproduce_pheeno
+
+    rows = reproduce_pheeno(out=str(tmp_path))
+    assert json.loads((tmp_path / "pheeno.json").read_text()) == rows
+    assert (tmp_path / "pheeno.png").stat().st_size > 10_000
+    for row, model, offset in zip(rows, ("point", "unicycle"), (0.0, -10.0)):
+        env = gym.make(ENV_ID, scenario="pheeno", follower_model=model).unwrapped
+        leader = OpenLoopLeader.from_env(env, direction=1)
+        center = env.scenario.trajectory.position(np.zeros(1))[:, 0]
+        _, info = env.reset(options={"followers": [[center[0] + offset, center[1], 0.0, 0.0]]})
+        dev = [np.linalg.norm(info["followers"][0, :2] - info["target"])]
+        for k in range(env.scenario.max_steps):
+            *_, term, trunc, info = env.step(leader.action(k))
+            dev.append(np.linalg.norm(info["followers"][0, :2] - info["target"]))
+            assert not term
+        dev = np.array(dev)
+        assert row["follower"] == ("holonomic" if model == "point" else "robot")
+        assert row["max_deviation_cm"] == pytest.approx(dev.max(), rel=1e-12)
+        assert row["mean_deviation_cm"] == pytest.approx(dev.mean(), rel=1e-12)
+        assert row["duration_s"] == pytest.approx(info["t"], rel=1e-12) and row["R_cm"] == env.scenario.physics.R
+        assert row["confined"] is bool(dev.max() < env.scenario.physics.R)
+    holo, robot = rows
     assert holo["confined"] and robot["confined"]
     assert robot["mean_deviation_cm"] > holo["mean_deviation_cm"]
+    assert f"| robot | {robot['max_deviation_cm']:.2f} | {robot['mean_deviation_cm']:.2f} | yes |" in \
+        format_pheeno_table(rows)

@@ -10,6 +10,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import confine_env  # noqa: F401
+from confine_env.env import ConfineEnv
 from confine_env.vector_env import ConfineVectorEnv
 
 ENV_ID = "confine_env/Confine-v0"
@@ -64,14 +65,76 @@ def test_lane_is_bit_identical_to_single_env_across_autoresets(mode):
     assert resets >= 6
 
 
-def test_same_step_reports_final_obs():
-    venv = ConfineVectorEnv(num_envs=3, autoreset_mode=AutoresetMode.SAME_STEP, horizon=0.1)
-    venv.reset(seed=0)
-    for _ in range(5):
-        obs, r, te, tr, info = venv.step(np.zeros((3, 2)))
-    assert tr.all() and info["_final_obs"].all()
-    assert info["final_obs"][0].shape == (18,) and np.isclose(info["final_info"]["t"][0], 0.1)
-    assert np.all(info["t"] == 0.0)  # already reset
+ESCAPING = [[2.0, 0.0, -3.0, 0.0]]  # one follower running away from the leader: escapes after about 50 steps
+
+
+def _lane_reference(mode, seed, actions, lane, escaping=False, **kw):
+    """What lane ``lane`` of a vector env in ``mode`` must return at each step, from a ConfineEnv with
+    the same seed and actions: (obs, reward, terminated, truncated, info, final), where ``final`` is
+    the ended episode's last (obs, info) in SAME_STEP mode and None otherwise."""
+    env = ConfineEnv(**kw)
+    env.reset(seed=seed + lane)
+    if escaping:  # as the vector env's masked reset: the lane's stream goes on, the option replaces the draw
+        env.reset(options={"followers": ESCAPING})
+    out, pending = [], False
+    for a in actions:
+        if pending:  # NEXT_STEP: this step is the reset; its action is ignored
+            obs, info = env.reset()
+            out.append((obs, 0.0, False, False, info, None))
+            pending = False
+            continue
+        obs, r, te, tr, info = env.step(a[lane])
+        final = None
+        if (te or tr) and mode == AutoresetMode.SAME_STEP:
+            final = (obs, info)
+            obs, info = env.reset()
+        pending = (te or tr) and mode == AutoresetMode.NEXT_STEP
+        out.append((obs, r, te, tr, info, final))
+    return out
+
+
+def _assert_lane_info(got: dict, lane: int, want: dict):
+    assert set(want) <= set(got)
+    for key, value in want.items():
+        np.testing.assert_array_equal(got[key][lane], value, err_msg=key)
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP])
+def test_final_obs_and_infos_are_the_single_envs_across_an_escape_and_a_truncation(mode):
+    """Lane 0 escapes (terminates) before the horizon, lanes 1 and 2 are truncated at it (1.6 = 80
+    steps). Every step, each lane's observation, reward, flags and info equal a ConfineEnv's with the
+    same seed and actions. SAME_STEP: on the ending step ``final_obs[lane]`` / ``final_info`` are
+    exactly that env's last observation and info and the returned observation is already its reset
+    observation; lanes that did not end are masked out. NEXT_STEP: the ending step returns the last
+    observation, the next one the reset observation with reward 0."""
+    kw = {"n_followers": 1, "horizon": 1.6}
+    venv = ConfineVectorEnv(num_envs=3, autoreset_mode=mode, **kw)
+    venv.reset(seed=20)
+    venv.reset(options={"reset_mask": np.array([True, False, False]), "followers": ESCAPING})
+    actions = np.random.default_rng(3).uniform(-0.2, 0.2, (100, 3, 2))  # gentle: lanes 1, 2 stay
+    refs = [_lane_reference(mode, 20, actions, lane, escaping=lane == 0, **kw) for lane in range(3)]
+    ended = {0: [], 1: [], 2: []}
+    for k, a in enumerate(actions):
+        obs, reward, term, trunc, info = venv.step(a)
+        for lane, ref in enumerate(refs):
+            s_obs, s_r, s_te, s_tr, s_info, final = ref[k]
+            np.testing.assert_array_equal(obs[lane], s_obs)
+            assert (reward[lane], term[lane], trunc[lane]) == (s_r, s_te, s_tr)
+            _assert_lane_info(info, lane, s_info)
+            if s_te or s_tr:
+                ended[lane].append((k, (s_info if final is None else final[1])["termination_reason"]))
+            if final is None:
+                assert "_final_obs" not in info or (not info["_final_obs"][lane] and info["final_obs"][lane] is None)
+                assert "_final_info" not in info or not info["_final_info"][lane]
+                continue
+            assert info["_final_obs"][lane] and info["_final_info"][lane]
+            np.testing.assert_array_equal(info["final_obs"][lane], final[0])
+            _assert_lane_info(info["final_info"], lane, final[1])
+            assert not np.array_equal(info["final_obs"][lane], obs[lane])
+    assert len(ended[0]) == 1 and ended[0][0][0] < 79 and ended[0][0][1] == 1  # escaped, once, before the horizon
+    assert ended[1] == ended[2] == [(79, 0)]  # truncated after exactly 80 steps
+    last = refs[1][79][5][1] if mode == AutoresetMode.SAME_STEP else refs[1][79][4]
+    assert np.isclose(last["t"], 1.6)
 
 
 def test_seeding_and_bad_input():
@@ -84,7 +147,56 @@ def test_seeding_and_bad_input():
     with pytest.raises(ValueError, match="finite"):
         a.step(np.full((4, 2), np.nan))
     with pytest.raises(ValueError, match="autoreset_mode"):
-        ConfineVectorEnv(num_envs=2, autoreset_mode=AutoresetMode.DISABLED)
+        ConfineVectorEnv(num_envs=2, autoreset_mode="sometimes")
+
+
+def test_several_leaders_point_to_the_multi_leader_env():
+    with pytest.raises(ValueError, match="multi_leader_v1"):
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", n_leaders=2)
+
+
+def test_disabled_autoreset_leaves_resets_to_the_caller():
+    """DISABLED mode (TorchRL's preference): ended lanes stay ended until reset with a mask, and each
+    lane stays bit-identical to a single env with the same seed."""
+    v = ConfineVectorEnv(num_envs=2, autoreset_mode=AutoresetMode.DISABLED, n_followers=1)
+    single = ConfineEnv(n_followers=1)
+    escaping = [[2.0, 0.0, 3.0, 0.0]]
+    v.reset(seed=[0, 1])
+    v.reset(options={"reset_mask": np.array([True, False]), "followers": escaping})
+    single.reset(seed=0, options={"followers": escaping})
+    for _ in range(500):
+        obs, reward, term, trunc, info = v.step(np.zeros((2, 2)))
+        s_obs, s_reward, s_term, *_ = single.step(np.zeros(2))
+        np.testing.assert_array_equal(obs[0], s_obs)
+        assert reward[0] == s_reward
+        if term[0]:
+            break
+    assert term[0] and not term[1] and s_term
+    with pytest.raises(ValueError, match="reset_mask"):
+        v.step(np.zeros((2, 2)))
+    obs, info = v.reset(seed=[7, None], options={"reset_mask": term})
+    np.testing.assert_array_equal(obs[0], ConfineEnv(n_followers=1).reset(seed=7)[0])
+    assert info["t"][0] == 0.0 and info["t"][1] > 0
+    v.step(np.zeros((2, 2)))  # both lanes run again
+
+
+def test_info_keys_and_dtypes_never_change():
+    """Same keys and dtypes after reset, during the episode and at termination (TorchRL builds
+    its specs from the first info)."""
+    v = ConfineVectorEnv(num_envs=2, autoreset_mode=AutoresetMode.SAME_STEP, n_followers=1)
+    _, first = v.reset(seed=0, options={"followers": [[2.0, 0.0, 3.0, 0.0]]})
+    signature = {k: (np.asarray(x).dtype, np.asarray(x).shape) for k, x in first.items()}
+    for _ in range(300):
+        *_, info = v.step(np.zeros((2, 2)))
+        common = {k: x for k, x in info.items() if not k.startswith(("final", "_final"))}
+        assert {k: (np.asarray(x).dtype, np.asarray(x).shape) for k, x in common.items()} == signature
+        if "final_info" in info:
+            final = info["final_info"]
+            assert {k: (x.dtype, x.shape) for k, x in final.items()} == signature
+            assert final["termination_reason"].tolist() == [1, 1]
+            break
+    else:
+        raise AssertionError("the escaping follower never terminated the episode")
 
 
 def test_partial_reset_mask():

@@ -10,7 +10,7 @@ __all__ = ["main"]
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from confine_env.reproduce import format_pheeno_table, format_table, reproduce, reproduce_pheeno
+    from baselines.reproduce import format_pheeno_table, format_table, reproduce, reproduce_pheeno
 
     if args.experiment == "pheeno":
         rows = reproduce_pheeno(out=args.out)
@@ -27,15 +27,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_roa(args: argparse.Namespace) -> int:
-    from agents.loading import load_policy
+    from agents.loading import load_policy, policy_env_kwargs
+    from agents.spec import parse_policy_spec
     from confine_env.roa import plot_sweep, r50, sweep
     from confine_env.scenarios import make_scenario
 
+    spec = parse_policy_spec(args.policy).with_defaults(direction=args.direction, omega=args.omega)
     overrides = {} if args.omega is None else {"omega": args.omega}
-    if args.policy not in ("open_loop", "zero", "random"):
-        from baselines.evaluate import model_env_kwargs
-
-        overrides.update(model_env_kwargs(args.policy))  # e.g. the residual mode it was trained in
+    overrides.update(policy_env_kwargs(spec))  # its orbit frequency, or the residual mode a model was trained in
     if args.leader_max_speed is not None:
         overrides["leader_max_speed"] = args.leader_max_speed
     if args.n_followers is not None:
@@ -50,7 +49,7 @@ def _cmd_roa(args: argparse.Namespace) -> int:
         overrides.update(graph=named_graph(args.graph, n), consensus_position_gain=args.consensus_gains[0],
                          consensus_velocity_gain=args.consensus_gains[1])
     scenario = make_scenario(args.scenario, **overrides)
-    policy = load_policy(args.policy, scenario, direction=args.direction)
+    policy = load_policy(spec, scenario)
     radii = args.radius or [0.125]
     results = sweep(scenario, policy, radii, samples=args.samples, seed=args.seed, progress=not args.no_progress,
                     num_threads=args.threads)
@@ -104,15 +103,18 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--radius", type=float, action="append", help="ball radius r (repeat for a sweep)")
     a.add_argument("--samples", type=int, default=1000)
     a.add_argument("--seed", type=int, default=0)
-    a.add_argument("--direction", type=int, default=-1, choices=[1, -1], help="open-loop orbit direction")
-    a.add_argument("--omega", type=float, default=None, help="open-loop orbit frequency (default: the scenario's)")
+    a.add_argument("--direction", type=int, default=-1, choices=[1, -1],
+                   help="open-loop orbit direction where the policy spec gives none")
+    a.add_argument("--omega", type=float, default=None,
+                   help="orbit frequency of the scenario and of the open loop (default: the scenario's)")
     a.add_argument("--leader-max-speed", type=float, default=None)
     a.add_argument("--n-followers", type=int, default=None)
     a.add_argument("--n-leaders", type=int, default=1, help="M open-loop leaders phased 2 pi j / M on one orbit")
     a.add_argument("--graph", default="none", choices=["none", "ring", "complete"],
                    help="consensus coupling among followers (the paper's Remark)")
     a.add_argument("--consensus-gains", type=float, nargs=2, default=[1.0, 1.0], metavar=("POSITION", "VELOCITY"))
-    a.add_argument("--policy", default="open_loop", help="open_loop | zero | random | PATH to an SB3 model")
+    a.add_argument("--policy", default="open_loop",
+                   help="open_loop[:cw|ccw[:OMEGA]] | zero | random[:SEED] | PATH to an SB3 model")
     a.add_argument("--json", action="store_true", help="one JSON object per radius")
     a.add_argument("--plot", default=None, help="write the fraction-vs-radius plot to this PNG")
     a.add_argument("--no-progress", action="store_true")

@@ -6,7 +6,7 @@
 | Action Shape | ``(2,)`` per agent: its velocity / ``leader_max_speed``, ``Box(-1, 1)`` |
 | Observation Shape | ``(6 + 4 (M - 1) + 4 N,)`` per agent |
 | State Shape | ``(4 M + 2 + 4 N,)`` |
-| Creation | ``from confine_env import multi_leader_v0; env = multi_leader_v0.parallel_env()`` |
+| Creation | ``from confine_env import multi_leader_v1; env = multi_leader_v1.parallel_env()`` |
 
 Every follower feels the sum of all leaders' repulsions (eq:MainSys with one term per leader),
 integrated by the same kernel as the single-leader env. The confinement reward of
@@ -15,15 +15,23 @@ within R of the target during the step) is ``infos[agent]["cost"]``. All agents 
 terminated when a follower escapes (or the integrator fails), truncated at the horizon or after
 ``max_cycles`` steps.
 
-## Observation (agent j, float32, all relative to the target, clipped like the single env)
-own position / R (2), own last velocity / leader_max_speed (2), target velocity /
-leader_max_speed (2), then the other leaders in the order j+1, j+2, ... (mod M), each position / R
-and velocity / leader_max_speed (4 each), then every follower's position / R and velocity /
-velocity_scale (4 each). The cyclic order makes the observation the same function for every
-agent, so one shared policy serves them all.
+## Observation (agent j, float32, all relative to the target, clipped to the space's bounds)
+The single env's layout seen from leader j, with the other leaders inserted before the
+followers: own position / R (2), target velocity / leader_max_speed (2), own last velocity /
+leader_max_speed (2), then the other leaders in the order j+1, j+2, ... (mod M), each position
+/ R and velocity / leader_max_speed (4 each), then every follower's position / R and velocity /
+velocity_scale (4 each). The table with the bounds is in :mod:`confine_env.observations`. The
+cyclic order makes the observation the same function for every agent, so one shared policy
+serves them all; with M = 1 it is exactly the single env's observation.
 
 ## State
-All leaders (position / R, velocity / leader_max_speed), the target velocity, and the followers.
+All leaders in label order (position / R, velocity / leader_max_speed), the target velocity,
+and the followers.
+
+## Info
+Each agent's info has the single env's keys and dtypes on every step and after every reset
+(``termination_reason`` an integer code), with ``"cost"`` that agent's own keep-out cost and
+``"leader"`` / ``"leader_velocity"`` every leader's ``(M, 2)``.
 
 ## Starting State
 As the single env; leader j starts on the orbit at phase ``leader_start_phase + 2 pi j / M``.
@@ -36,12 +44,15 @@ other keys are ignored.
 correction to its phased open-loop leader. The unicycle follower is single-leader only.
 
 ## Version History
+* v1: the observation follows the single env's order (own position, target velocity, own
+  velocity, then the others), every entry is clipped to the bounds its space declares (leader
+  velocities to +-1), the state space declares per-entry bounds, and infos have fixed keys and
+  numeric dtypes. Encoded by the same compiled encoder as the single env.
 * v0: initial release.
 """
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
@@ -50,19 +61,21 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from confine_env.engine import BatchEngine, _as_finite
-from confine_env.observations import OBS_CLIP
-from confine_env.params import check_range
+from confine_env.engine import BatchEngine, action_space
+from confine_env.observations import observation_space, state_space
+from confine_env.params import as_finite, check_range
 from confine_env.rendering import RenderingMixin
 from confine_env.scenarios import make_scenario
 
 __all__ = ["env", "parallel_env", "raw_env", "MultiLeaderEnv"]
 
+ENV_ID = "confine_env/multi_leader-v1"
+
 
 class MultiLeaderEnv(RenderingMixin, ParallelEnv):
     """See the module docstring."""
 
-    metadata = {"render_modes": ["human", "rgb_array"], "name": "multi_leader_v0", "is_parallelizable": True,
+    metadata = {"render_modes": ["human", "rgb_array"], "name": "multi_leader_v1", "is_parallelizable": True,
                 "render_fps": 30}
 
     def __init__(self, n_leaders: int = 2, scenario="case1", render_mode: str | None = None,
@@ -71,63 +84,39 @@ class MultiLeaderEnv(RenderingMixin, ParallelEnv):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         if max_cycles is not None:
             check_range("max_cycles", max_cycles, 1, None, integer=True)
-        self.scenario = make_scenario(scenario, n_leaders=n_leaders, **overrides)
+        self.scenario = make_scenario(scenario, caller="multi_leader_v1.parallel_env", n_leaders=n_leaders,
+                                      **overrides)
         self.engine = BatchEngine(self.scenario, 1)
         self.render_mode = render_mode
         self.max_cycles = None if max_cycles is None else int(max_cycles)
         m, n = self.scenario.n_leaders, self.scenario.n_followers
         self.possible_agents = [f"leader_{j}" for j in range(m)]
         self.agents: list[str] = []
-        self._obs_size = 6 + 4 * (m - 1) + 4 * n
-        self._state_size = 4 * m + 2 + 4 * n
+        self._observation_space = observation_space(n, m)
+        self._action_space = action_space()
+        self.state_space = state_space(n, m)
         self._rng = seeding.np_random(None)[0]
         self._renderer = None
-        self._last = np.zeros(m)
 
-    # ----------------------------------------------------------------------- spaces (cached)
-    @functools.cache  # noqa: B019 - one env, a handful of agents
+    # ----------------------------------------------------------------------- spaces (shared)
     def observation_space(self, agent: str) -> spaces.Box:
-        return spaces.Box(-OBS_CLIP, OBS_CLIP, (self._obs_size,), dtype=np.float32)
+        return self._observation_space
 
-    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Box:
-        return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        return self._action_space
 
-    @functools.cached_property
-    def state_space(self) -> spaces.Box:
-        return spaces.Box(-OBS_CLIP, OBS_CLIP, (self._state_size,), dtype=np.float32)
-
-    # ------------------------------------------------------------------------------- encoding
-    def _parts(self):
-        e, sc = self.engine, self.scenario
-        target = e.target_pos[:, 0]
-        lead = (e.leader[:, :, 0].T - target) / sc.physics.R  # (M, 2)
-        lead_v = e.leader_vel[:, :, 0].T / sc.leader_max_speed
-        fol = np.concatenate([(e.fol[0:2, :, 0].T - target) / sc.physics.R, e.fol[2:4, :, 0].T / sc.velocity_scale],
-                             axis=1)  # (N, 4)
-        target_v = e.target_vel[:, 0] / sc.leader_max_speed
-        return lead, lead_v, fol, target_v
-
+    # -------------------------------------------------------------------------- read-outs
     def _observations(self) -> dict[str, np.ndarray]:
-        lead, lead_v, fol, target_v = self._parts()
-        m = self.scenario.n_leaders
-        out = {}
-        for j, agent in enumerate(self.possible_agents):
-            others = [(j + d) % m for d in range(1, m)]
-            obs = np.concatenate([lead[j], lead_v[j], target_v,
-                                  np.concatenate([lead[others], lead_v[others]], axis=1).ravel(), fol.ravel()])
-            out[agent] = np.clip(obs, -OBS_CLIP, OBS_CLIP).astype(np.float32)
-        return out
+        obs = self.engine.observe()[0]
+        return {agent: obs[j] for j, agent in enumerate(self.possible_agents)}
 
     def state(self) -> np.ndarray:
-        lead, lead_v, fol, target_v = self._parts()
-        state = np.concatenate([np.concatenate([lead, lead_v], axis=1).ravel(), target_v, fol.ravel()])
-        return np.clip(state, -OBS_CLIP, OBS_CLIP).astype(np.float32)
+        return self.engine.state()[0]
 
-    def _infos(self, costs: np.ndarray, reason: str | None) -> dict[str, dict]:
-        e = self.engine
-        return {agent: {"cost": float(costs[j]), "confined": bool(e.confined[0]), "t": float(e.t[0]),
-                        "termination_reason": reason} for j, agent in enumerate(self.possible_agents)}
+    def _infos(self) -> dict[str, dict]:
+        lane = self.engine.lane_info(0)
+        own = self.engine.leader_cost[:, 0]
+        return {agent: {**lane, "cost": float(own[j])} for j, agent in enumerate(self.possible_agents)}
 
     # ----------------------------------------------------------------------------- API
     def reset(self, seed: int | None = None, options: dict | None = None):
@@ -136,14 +125,13 @@ class MultiLeaderEnv(RenderingMixin, ParallelEnv):
         # The engine's options ("followers", "leader" (M, 2), "init_radius"); others are ignored,
         # as PettingZoo's API test expects of reset(options=...).
         known = {k: v for k, v in (options or {}).items() if k in ("followers", "leader", "init_radius")}
-        followers, leaders = self.engine.initial_state(self._rng, known)
-        self.engine.reset_lane(0, followers, leaders)
+        self.engine.reset(np.zeros(1, dtype=np.int64), [self._rng], known)
         self.agents = list(self.possible_agents)
         if self._renderer is not None:
             self._renderer.clear()
         if self.render_mode == "human":
             self.render()
-        return self._observations(), self._infos(np.zeros(self.scenario.n_leaders), None)
+        return self._observations(), self._infos()
 
     def step(self, actions: dict[str, Any]):
         if not self.agents:
@@ -154,18 +142,15 @@ class MultiLeaderEnv(RenderingMixin, ParallelEnv):
         joint = np.zeros((1, self.scenario.n_leaders, 2))
         for j, agent in enumerate(self.possible_agents):
             if agent in actions:
-                joint[0, j] = _as_finite(actions[agent], (2,), f"actions[{agent!r}]")
+                joint[0, j] = as_finite(actions[agent], (2,), f"actions[{agent!r}]")
         res = self.engine.step(joint)
-        from confine_env.engine import REASONS
-
-        reason = REASONS[int(res.reason[0])]
         terminated = bool(res.terminated[0])
         truncated = bool(res.truncated[0]) or (self.max_cycles is not None and self.engine.steps[0] >= self.max_cycles)
         obs = self._observations()
         rewards = dict.fromkeys(self.agents, float(res.reward[0]))
         terms = dict.fromkeys(self.agents, terminated)
         truncs = dict.fromkeys(self.agents, truncated and not terminated)
-        infos = self._infos(res.leader_cost[:, 0], reason)
+        infos = self._infos()
         obs = {a: obs[a] for a in self.agents}
         infos = {a: infos[a] for a in self.agents}
         if terminated or truncated:
@@ -196,10 +181,10 @@ def _register() -> None:
         return
     from pettingzoo import aec_registry, parallel_registry
 
-    if "confine_env/multi_leader-v0" not in parallel_registry:
-        register("parallel", "confine_env/multi_leader-v0", entry_point="confine_env.multi_leader_v0:parallel_env")
-    if "confine_env/multi_leader-v0" not in aec_registry:
-        register("aec", "confine_env/multi_leader-v0", entry_point="confine_env.multi_leader_v0:raw_env")
+    if ENV_ID not in parallel_registry:
+        register("parallel", ENV_ID, entry_point="confine_env.multi_leader_v1:parallel_env")
+    if ENV_ID not in aec_registry:
+        register("aec", ENV_ID, entry_point="confine_env.multi_leader_v1:raw_env")
 
 
 _register()

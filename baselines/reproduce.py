@@ -1,5 +1,5 @@
 """Regenerate the paper's Fig. Sims (Section Simulations) for Case 1 and Case 2, in both orbit
-directions (PAPER-NOTES, erratum 1), and tabulate what was confined.
+directions (docs: notes on the paper, erratum 1), and tabulate what was confined.
 
 ``confine reproduce [--out DIR] [--seed S]`` writes one PNG per case and direction (paths of the
 leader, the followers and the target; follower-target distance against time; leader-target
@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.open_loop import OpenLoopLeader
+from confine_env.engine import reason_name
 from confine_env.env import ConfineEnv
 from confine_env.scenarios import make_scenario
 
@@ -28,6 +29,7 @@ class Rollout:
     scenario: str
     direction: int
     seed: int
+    R: float  # the confinement radius the episode ran with
     t: np.ndarray
     followers: np.ndarray  # (T, N, 4)
     leader: np.ndarray  # (T, 2)
@@ -41,14 +43,14 @@ class Rollout:
 
     def summary(self) -> dict:
         err = self.tracking_error
+        closest = float(self.leader_chord_distance[1:].min())
         return {
             "scenario": self.scenario,
             "direction": self.direction,
             "seed": self.seed,
             "max_follower_target_distance": float(err.max()),
-            "min_leader_target_distance": float(self.leader_chord_distance[1:].min()),
-            "confined": bool(err.max() < 1.0 and self.leader_chord_distance[1:].min() >= 1.0
-                             and self.termination is None),
+            "min_leader_target_distance": closest,
+            "confined": bool(err.max() < self.R and closest >= self.R and self.termination is None),
             "duration": float(self.t[-1]),
             "termination": self.termination,
         }
@@ -69,10 +71,11 @@ def _rollout(env: ConfineEnv, direction: int, seed: int | None = None, options: 
         rows.append(info)
         if terminated or truncated:
             break
-    return Rollout(env.scenario.name, direction, seed or 0, np.array([r["t"] for r in rows]),
+    reason = reason_name(info["termination_reason"])
+    return Rollout(env.scenario.name, direction, seed or 0, env.scenario.physics.R, np.array([r["t"] for r in rows]),
                    np.array([r["followers"] for r in rows]), np.array([r["leader"] for r in rows]),
                    np.array([r["target"] for r in rows]), np.array([r["leader_distance"] for r in rows]),
-                   info["termination_reason"])
+                   None if reason == "none" else reason)
 
 
 def plot(rollout: Rollout, path: str) -> None:
@@ -92,14 +95,15 @@ def plot(rollout: Rollout, path: str) -> None:
     ax.legend(loc="upper right", fontsize=7)
     ax.set_title(f"{rollout.scenario}, {DIRECTIONS[rollout.direction]}")
     ax = axes[1]
-    ax.plot(rollout.t, rollout.tracking_error, lw=0.8)
+    ax.plot(rollout.t, rollout.tracking_error / rollout.R, lw=0.8)
     ax.axhline(1.0, color="k", ls="--", lw=0.8)
     ax.set_xlabel("t")
     ax.set_ylabel("|p_i - gamma(t/T)| / R")
     ax.set_title("follower tracking error")
     ax = axes[2]
-    ax.plot(rollout.t, np.linalg.norm(rollout.leader - rollout.target, axis=1), lw=0.5, label="at control instants")
-    ax.plot(rollout.t[1:], rollout.leader_chord_distance[1:], lw=0.5, label="closest on each chord")
+    ax.plot(rollout.t, np.linalg.norm(rollout.leader - rollout.target, axis=1) / rollout.R, lw=0.5,
+            label="at control instants")
+    ax.plot(rollout.t[1:], rollout.leader_chord_distance[1:] / rollout.R, lw=0.5, label="closest on each chord")
     ax.axhline(1.0, color="k", ls="--", lw=0.8)
     ax.set_xlabel("t")
     ax.set_ylabel("|p_l - gamma(t/T)| / R")
@@ -149,27 +153,31 @@ def reproduce(out: str = "results/reproduce", seed: int = 0, scenarios=("case1",
 
 
 
-def simulate_pheeno(direction: int = 1, robot_offset: float = -10.0, **robot_overrides) -> dict[str, Rollout]:
+def simulate_pheeno(direction: int = 1, robot_offset: float = -10.0, overrides: dict | None = None,
+                    **robot_overrides) -> dict[str, Rollout]:
     """The robot experiment (Section Robot Experiments): a simulated holonomic follower starting
     at the centre of the leader's orbit and the differential-drive robot starting ``robot_offset``
-    cm from it along x (inside the region of confinement), under the same open-loop leader."""
+    cm from it along x (inside the region of confinement), under the same open-loop leader.
+    ``overrides`` change the scenario of both, ``robot_overrides`` the robot's only."""
     runs = {}
     for label, model, start in (("holonomic", "point", 0.0), ("robot", "unicycle", robot_offset)):
-        env = ConfineEnv(scenario="pheeno", follower_model=model, **(robot_overrides if model == "unicycle" else {}))
+        extra = {**(overrides or {}), **(robot_overrides if model == "unicycle" else {})}
+        env = ConfineEnv(scenario="pheeno", follower_model=model, **extra)
         center = env.scenario.trajectory.position(np.zeros(1))[:, 0]
         runs[label] = _rollout(env, direction, options={"followers": [[center[0] + start, center[1], 0.0, 0.0]]})
     return runs
 
 
-def reproduce_pheeno(out: str = "results/reproduce", direction: int = 1) -> list[dict]:
-    """Fig. experimentalResultsCircle: both followers' paths and deviations from gamma_E."""
+def reproduce_pheeno(out: str = "results/reproduce", direction: int = 1, **overrides) -> list[dict]:
+    """Fig. experimentalResultsCircle: both followers' paths and deviations from gamma_E, each
+    confined when it stays within the scenario's R (``R_L``; ``overrides`` change the scenario)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     os.makedirs(out, exist_ok=True)
-    runs = simulate_pheeno(direction)
+    runs = simulate_pheeno(direction, overrides=overrides)
     rows = []
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     ro = runs["holonomic"]
@@ -177,9 +185,9 @@ def reproduce_pheeno(out: str = "results/reproduce", direction: int = 1) -> list
     axes[0].plot(ro.target[:, 0], ro.target[:, 1], color="C2", lw=1.5, label="gamma_E")
     for (label, r), color in zip(runs.items(), ("C3", "k")):
         dev = r.tracking_error[:, 0]
-        R = 38.0
         rows.append({"follower": label, "max_deviation_cm": float(dev.max()), "mean_deviation_cm": float(dev.mean()),
-                     "confined": bool(dev.max() < R and r.termination is None), "duration_s": float(r.t[-1])})
+                     "confined": bool(dev.max() < r.R and r.termination is None), "duration_s": float(r.t[-1]),
+                     "R_cm": r.R})
         axes[0].plot(r.followers[:, 0, 0], r.followers[:, 0, 1], color=color, lw=0.9, label=f"{label} follower")
         axes[1].plot(r.t, dev, color=color, lw=0.8, label=label)
     axes[0].set_aspect("equal")
@@ -187,7 +195,7 @@ def reproduce_pheeno(out: str = "results/reproduce", direction: int = 1) -> list
     axes[0].set_ylabel("y [cm]")
     axes[0].legend(fontsize=7, loc="upper right")
     axes[0].set_title(f"pheeno, {DIRECTIONS[direction]}")
-    axes[1].axhline(38.0, color="gray", ls="--", lw=0.8, label="R_L = 38 cm")
+    axes[1].axhline(ro.R, color="gray", ls="--", lw=0.8, label=f"R_L = {ro.R:g} cm")
     axes[1].set_xlabel("t [s]")
     axes[1].set_ylabel("|p - gamma_E| [cm]")
     axes[1].legend(fontsize=7)
@@ -200,7 +208,8 @@ def reproduce_pheeno(out: str = "results/reproduce", direction: int = 1) -> list
 
 
 def format_pheeno_table(rows: list[dict]) -> str:
-    lines = ["| follower | max deviation from gamma_E [cm] | mean deviation [cm] | confined (within 38 cm) |",
+    within = f"{rows[0]['R_cm']:g} cm" if rows else "R"
+    lines = [f"| follower | max deviation from gamma_E [cm] | mean deviation [cm] | confined (within {within}) |",
              "|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['follower']} | {r['max_deviation_cm']:.2f} | {r['mean_deviation_cm']:.2f} | "

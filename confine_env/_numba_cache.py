@@ -1,0 +1,89 @@
+"""numba's on-disk cache, in a directory named after a hash of the package's compiled sources.
+
+numba checks a cached function only against its own source file. A compiled function that calls
+compiled code in another module (``engine._advance`` calls ``kernels.integrate_into``) holds the
+callee's machine code in its own cache entry, and module constants are frozen into it too, so
+after an edit of the callee's module the old callee would still run. Here every module of the
+package that uses numba is hashed together and the cache lives in ``<base>/confine_env-<hash>``:
+an edit of any of them selects a fresh directory, so a stale kernel cannot run.
+
+``<base>`` is ``$NUMBA_CACHE_DIR`` if the user set it, else the package's ``__pycache__``, else
+(read-only install) a per-user cache directory. The choice is made once, when ``confine_env`` is
+imported and before any of its compiled modules is; it is written to ``numba.config.CACHE_DIR``
+and ``$NUMBA_CACHE_DIR`` (numba re-reads its settings from the environment before compiling, and
+subprocesses then agree). Other packages' ``cache=True`` functions compiled later in the same
+process are cached there too, which is harmless. Directories of older hashes may be deleted.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+
+import numba
+
+__all__ = ["PACKAGE_DIR", "compiled_sources", "source_hash", "cache_dir", "configure", "CACHE_DIR"]
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+_PREFIX = "confine_env-"
+_OURS = re.compile(re.escape(_PREFIX) + r"[0-9a-f]{16}")
+_USES_NUMBA = re.compile(rb"^\s*(import numba|from numba)", re.MULTILINE)
+
+
+def compiled_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
+    """The package's modules that use numba (compiled code and what it calls), sorted."""
+    return sorted(p for p in package_dir.rglob("*.py") if _USES_NUMBA.search(p.read_bytes()))
+
+
+def source_hash(paths: Iterable[Path], root: Path = PACKAGE_DIR) -> str:
+    """16 hex digits of SHA-256 over the paths (relative to ``root``) and contents of ``paths``."""
+    digest = hashlib.sha256()
+    for path in sorted(paths):
+        digest.update(str(Path(path).relative_to(root)).encode() + b"\0")
+        digest.update(Path(path).read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
+def _writable(path: Path) -> bool:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()  # the test numba's cache locator makes
+        return True
+    except OSError:
+        return False
+
+
+def cache_dir(digest: str, base: str | os.PathLike | None = None) -> Path:
+    """The cache directory for sources of hash ``digest``: ``<base>/confine_env-<digest>``.
+
+    ``base`` defaults to ``$NUMBA_CACHE_DIR`` (a value this module set earlier, in this process or
+    a parent, stands for its own base), then the package's ``__pycache__``, then a per-user
+    cache directory and the temporary directory, whichever is writable first.
+    """
+    if base is None:
+        user = os.environ.get("NUMBA_CACHE_DIR", "")
+        if user and _OURS.fullmatch(Path(user).name):
+            user = str(Path(user).parent)
+        xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        candidates = [user] if user else [PACKAGE_DIR / "__pycache__", Path(xdg) / "confine_env",
+                                          Path(tempfile.gettempdir()) / "confine_env_numba"]
+        for candidate in candidates:
+            if _writable(Path(candidate) / (_PREFIX + digest)):
+                return Path(candidate) / (_PREFIX + digest)
+        base = candidates[0]  # nothing writable: numba falls back to not caching
+    return Path(base) / (_PREFIX + digest)
+
+
+def configure() -> Path:
+    """Point numba's cache at the directory for the current sources; returns it."""
+    path = cache_dir(source_hash(compiled_sources()))
+    numba.config.CACHE_DIR = str(path)
+    os.environ["NUMBA_CACHE_DIR"] = str(path)
+    return path
+
+
+CACHE_DIR = configure()

@@ -1,0 +1,64 @@
+"""`confine evaluate` (baselines/evaluate.py) through the envs' public API only."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from baselines.evaluate import evaluate, run_episodes
+
+
+def _pettingzoo_episode(policy, seed: int, **kwargs):
+    """One episode on the PettingZoo env, through its public API only: (confined, return)."""
+    from confine_env import multi_leader_v1
+
+    env = multi_leader_v1.parallel_env(**kwargs)
+    obs, _ = env.reset(seed=seed)
+    total, state, start, terminated = 0.0, None, np.ones(1, dtype=bool), False
+    while env.agents:
+        if getattr(policy, "acts_for_all_leaders", False):
+            acts, state = policy.predict(obs["leader_0"][None], state=state, episode_start=start)
+            acts = acts[0]
+        else:
+            acts, _ = policy.predict(np.stack([obs[a] for a in env.possible_agents]), deterministic=True)
+        start[:] = False
+        obs, rewards, terms, _, infos = env.step(dict(zip(env.possible_agents, np.asarray(acts, dtype=np.float64))))
+        total += rewards["leader_0"]
+        terminated = terms["leader_0"]
+    return bool(infos["leader_0"]["confined"]) and not terminated, total
+
+
+@pytest.mark.parametrize("spec", ["open_loop:cw", "shared_mlp"])
+def test_batched_multi_leader_episodes_equal_the_pettingzoo_env(spec, tmp_path):
+    """The batched evaluation of several leaders (one engine call per step, each leader acting on its
+    own observation) gives exactly the episodes of the PettingZoo env."""
+    pytest.importorskip("pettingzoo")
+    from agents.loading import load_policy
+    from confine_env.scenarios import make_scenario
+
+    kwargs = {"scenario": "case1", "horizon": 2.0, "n_leaders": 2, "init_radius": 0.2}
+    if spec == "shared_mlp":  # an untrained SB3 policy shared by both leaders
+        pytest.importorskip("stable_baselines3")
+        from stable_baselines3 import PPO
+
+        from confine_env.sb3_vec_env import ConfineSB3VecEnv
+
+        PPO("MlpPolicy", ConfineSB3VecEnv(num_envs=2, **kwargs), seed=0, device="cpu").save(tmp_path / "m")
+        spec = str(tmp_path / "m.zip")
+    per, _, _ = run_episodes(spec, kwargs, episodes=3, seed=40)
+    policy = load_policy(spec, make_scenario(**kwargs))
+    for e in range(3):
+        confined, total = _pettingzoo_episode(policy, 40 + e, **kwargs)
+        assert per["success"][e] == confined
+        # a network's float32 matmul may round differently for 2 rows than for 6: equal to 1e-6, not bitwise
+        assert per["return"][e] == pytest.approx(total, rel=1e-6 if spec.endswith(".zip") else 1e-12)
+
+
+def test_every_policy_kind_evaluates_on_both_envs(tmp_path):
+    pytest.importorskip("pettingzoo")
+    specs = ["open_loop", "open_loop:ccw:12", "zero", "random:1"]
+    single = evaluate(specs, episodes=2, out=None, horizon=1.0)
+    multi = evaluate(specs, episodes=2, out=None, horizon=1.0, n_leaders=2)
+    assert [r.policy for r in single] == specs
+    assert [r.policy for r in multi] == [f"{s} (M=2)" for s in specs]
+    assert all(np.isfinite(r.mean_return) for r in single + multi)

@@ -1,0 +1,88 @@
+"""numba's on-disk cache is keyed by a hash of the compiled sources (confine_env/_numba_cache.py)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from confine_env import _numba_cache, kernels
+
+
+def _copy_sources(dest: Path) -> list[Path]:
+    for path in _numba_cache.compiled_sources():
+        target = dest / path.relative_to(_numba_cache.PACKAGE_DIR)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, target)
+    return _numba_cache.compiled_sources(dest)
+
+
+def test_editing_any_compiled_source_changes_the_cache_dir(tmp_path):
+    sources = _copy_sources(tmp_path)
+    names = {p.name for p in sources}
+    assert {"kernels.py", "rewards.py", "observations.py", "trajectories.py", "engine.py"} <= names
+    before = _numba_cache.source_hash(sources, tmp_path)
+    assert before == _numba_cache.source_hash(_numba_cache.compiled_sources(), _numba_cache.PACKAGE_DIR)
+    seen = {before}
+    for name in ("kernels.py", "rewards.py", "observations.py", "trajectories.py"):
+        path = tmp_path / name
+        original = path.read_bytes()
+        path.write_bytes(original + b"# an edit\n")
+        seen.add(_numba_cache.source_hash(_numba_cache.compiled_sources(tmp_path), tmp_path))
+        path.write_bytes(original)
+    assert len(seen) == 5  # each edit gives its own hash
+    assert len({_numba_cache.cache_dir(h, tmp_path / "base") for h in seen}) == 5
+    (tmp_path / "new_kernel.py").write_text("import numba\n")  # a new compiled module counts too
+    (tmp_path / "plain.py").write_text("import numpy\n")  # a module without compiled code does not
+    names = {p.name for p in _numba_cache.compiled_sources(tmp_path)}
+    assert "new_kernel.py" in names and "plain.py" not in names
+
+
+def test_package_functions_are_cached_in_the_dir_of_the_current_sources():
+    digest = _numba_cache.source_hash(_numba_cache.compiled_sources())
+    assert _numba_cache.CACHE_DIR.name == "confine_env-" + digest
+    assert Path(kernels.integrate_into._cache._cache_path).is_relative_to(_numba_cache.CACHE_DIR)
+    assert os.environ["NUMBA_CACHE_DIR"] == str(_numba_cache.CACHE_DIR)
+    # a process started from this one keeps the same base directory, not one nested in it
+    assert _numba_cache.cache_dir(digest) == _numba_cache.CACHE_DIR
+
+
+_CALLER = """import numba
+from pkg.callee import f
+
+
+@numba.njit(cache=True)
+def g():
+    return f()
+"""
+_CALLEE = """import numba
+
+
+@numba.njit(cache=True)
+def f():
+    return {}
+"""
+
+
+def test_an_edited_callee_in_another_module_is_not_run_stale(tmp_path):
+    """The trap itself: numba checks ``g``'s cache against caller.py only, so without the hashed
+    directory the cached ``g`` would keep returning the old ``f``'s value after callee.py changes."""
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    shutil.copy(Path(_numba_cache.__file__), pkg / "_numba_cache.py")
+    (pkg / "__init__.py").write_text("from pkg import _numba_cache  # noqa: F401\n")
+    (pkg / "caller.py").write_text(_CALLER)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+
+    def run(value: int) -> str:
+        (pkg / "callee.py").write_text(_CALLEE.format(value))
+        out = subprocess.run([sys.executable, "-c", "import pkg.caller; print(pkg.caller.g())"], cwd=tmp_path,
+                             env=env, capture_output=True, text=True, check=True)
+        return out.stdout.strip()
+
+    assert run(1) == "1"
+    assert run(1) == "1"  # from the cache
+    assert run(2) == "2"
+    assert len(list((pkg / "__pycache__").glob("confine_env-*"))) == 2
