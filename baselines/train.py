@@ -149,8 +149,9 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     stats = None if last is None else os.path.join(ckpt_dir, f"model_vecnormalize_{last[1]}_steps.pkl")
     venv = make_vec_env(env_kw, n, seed, normalize, stats)
     # model selection: held-out seeds that neither training nor `confine evaluate` draws, over the
-    # full horizon (the training horizon may be shorter), with the training episode-end rules
-    eval_kw = {k: v for k, v in env_kw.items() if k != "horizon"}
+    # full horizon (the training horizon may be shorter); a keep-out violation ends the episode as
+    # the Definition says, even where training only penalises it
+    eval_kw = {k: v for k, v in env_kw.items() if k not in ("horizon", "terminate_on_keepout")}
     eval_env = make_vec_env(eval_kw, min(n, eval_episodes), SELECTION_SEED + seed, normalize, stats, training=False)
 
     if last is not None:

@@ -1,15 +1,25 @@
 """Throughput benchmark: ``python -m benchmarks.throughput`` or ``confine bench``.
 
-Everything is measured in one run, on one machine, as medians of repeats, and reported as
-ratios to yardsticks measured in the same run (these machines are noisy):
+Everything is measured in one run, on one machine, as medians of repeats, and reported next to
+yardsticks measured in the same run (these machines are noisy):
 
-* ``ConfineVectorEnv.step``: env-steps/s and follower-substeps/s for num_envs x N;
-* the single env, unwrapped and through ``gym.make`` (wrapped), against ``Pendulum-v1`` unwrapped;
-* Gymnasium's ``CartPoleVectorEnv`` at the same num_envs;
-* PPO rollout collection through ``ConfineSB3VecEnv`` against ``SubprocVecEnv`` of single envs.
+* the regimes learning runs in: ``ConfineVectorEnv`` at 64 and 4096 envs x N = 3 under three
+  action streams, the paper's open-loop leader, the shipped PPO policy (deterministic) and uniform
+  random actions (close passes, episodes that end and reset all the time), against Gymnasium's
+  ``CartPoleVectorEnv`` at the same num_envs. Only ``step`` is timed: the policy's own inference is
+  reported apart;
+* the single env, unwrapped, under the open loop and under random actions, and through
+  ``gym.make`` (wrapped), against ``Pendulum-v1`` unwrapped, in alternating rounds;
+* ``ConfineVectorEnv.step`` under the open loop for num_envs x N, and with threads;
+* PPO rollout collection through ``ConfineSB3VecEnv`` against ``SubprocVecEnv`` of single envs;
+* this machine's double-precision FMA rate (a tiny compiled loop) and the fraction of it the
+  kernel reaches: follower-substeps/s x ``kernels.FLOPS_PER_FOLLOWER_SUBSTEP``. The kernel may not
+  fuse a multiply and an add (it would change the results), so half the FMA rate is its ceiling.
 
-Results go to ``--out`` (JSON) and a markdown table on stdout. Single-threaded (the numba kernels
-run on one core; torch is set to one thread).
+Results go to ``--out`` (JSON) and a markdown table on stdout. Single-threaded except the
+threads row (numba kernels on one core; torch set to one thread). Timings are this thread's CPU
+time, so another process on the core does not count; the threads row and the PPO rollout (whose
+``SubprocVecEnv`` works in other processes) are wall-clock.
 """
 
 from __future__ import annotations
@@ -21,41 +31,131 @@ import platform
 import statistics
 import sys
 import time
+from collections.abc import Callable
+from pathlib import Path
 
 import gymnasium as gym
+import numba
 import numpy as np
 
 import confine_env  # noqa: F401
 from agents.open_loop import OpenLoopLeader
+from confine_env.kernels import FLOPS_PER_FOLLOWER_SUBSTEP
 from confine_env.vector_env import ConfineVectorEnv
 
 ENV_ID = "confine_env/Confine-v0"
 WARMUP = 200  # control steps before timing: past the start-up transient of the step-size controller
+POLICY = Path(__file__).resolve().parents[1] / "baselines" / "models" / "ppo_case1.zip"
+STREAMS = ("open_loop", "policy", "random")
+_clock = time.thread_time  # CPU time of this thread: another process on the core does not count
 
 
 def _warm_up(step, max_seconds: float = 2.0) -> None:
-    start = time.perf_counter()
+    start = _clock()
     for _ in range(WARMUP):
         step()
-        if time.perf_counter() - start > max_seconds:
+        if _clock() - start > max_seconds:
             break
 
 
-def _median_rate(fn, units_per_call: float, repeats: int, min_time: float) -> float:
+def _median_rate(fn, units_per_call: float, repeats: int, min_time: float, clock=_clock) -> float:
     """Median over ``repeats`` of (units per second), each repeat running ``fn`` for >= min_time."""
     rates = []
     for _ in range(repeats):
-        calls, start = 0, time.perf_counter()
+        calls, start = 0, clock()
         while True:
             fn()
             calls += 1
-            elapsed = time.perf_counter() - start
+            elapsed = clock() - start
             if elapsed >= min_time:
                 break
         rates.append(calls * units_per_call / elapsed)
     return statistics.median(rates)
 
 
+# --------------------------------------------------------------------------- machine peak
+_FMA_CHAINS = 64  # independent accumulators: enough to hide the FMA latency, few enough for registers
+
+
+@numba.njit(fastmath=True, cache=True)
+def _fma_loop(n: int, m: float, c: float) -> float:
+    acc = np.empty(_FMA_CHAINS)
+    for j in range(_FMA_CHAINS):
+        acc[j] = 1.0 + 1e-3 * j
+    for _ in range(n):
+        for j in range(_FMA_CHAINS):
+            acc[j] = acc[j] * m + c  # fastmath contracts this to one fused multiply-add
+    return acc.sum()
+
+
+def fma_flops(repeats: int = 5, n: int = 2_000_000) -> float:
+    """Double-precision FLOP/s (2 per FMA) of numba's code on this core, best of ``repeats``."""
+    _fma_loop(10, 0.999, 1e-3)
+    best = 0.0
+    for _ in range(repeats):
+        start = _clock()
+        _fma_loop(n, 0.999, 1e-3)
+        best = max(best, 2 * _FMA_CHAINS * n / (_clock() - start))
+    return best
+
+
+# ------------------------------------------------------------------- the three streams
+def _stream_env(stream: str, num_envs: int, n_followers: int = 3):
+    """The vector env and its action source for an action stream; ``act(obs)`` returns actions."""
+    if stream == "open_loop":  # from the 0.05 ball, which the open loop always confines
+        venv = ConfineVectorEnv(num_envs=num_envs, n_followers=n_followers, init_radius=0.05)
+        leader = OpenLoopLeader(venv.scenario, direction=-1)
+        return venv, lambda obs: np.broadcast_to(leader.action(int(venv.engine.steps[0])), (num_envs, 2))
+    if stream == "random":  # Case 1's own start ball: dives through the followers, many episode ends
+        venv = ConfineVectorEnv(num_envs=num_envs, n_followers=n_followers)
+        rng = np.random.default_rng(0)
+        return venv, lambda obs: rng.uniform(-1.0, 1.0, (num_envs, 2))
+    import torch
+
+    from agents.loading import load_policy, policy_env_kwargs
+
+    torch.set_num_threads(1)
+    venv = ConfineVectorEnv(num_envs=num_envs, n_followers=n_followers, **policy_env_kwargs(str(POLICY)))
+    policy = load_policy(str(POLICY), venv.scenario)
+    return venv, lambda obs: policy.predict(obs, deterministic=True)[0]
+
+
+def bench_stream(stream: str, num_envs: int, repeats: int, min_time: float) -> dict:
+    """``ConfineVectorEnv.step`` under one action stream, autoresets included (they are the env's
+    work); the actions are computed outside the timed region."""
+    venv, act = _stream_env(stream, num_envs)
+    obs, _ = venv.reset(seed=0)
+    state = {"obs": obs, "steps": 0, "substeps": 0, "ends": 0, "step_time": 0.0, "act_time": 0.0}
+
+    def step():
+        t0 = _clock()
+        action = act(state["obs"])
+        t1 = _clock()
+        state["obs"], _, term, trunc, _ = venv.step(action)
+        t2 = _clock()
+        state["act_time"] += t1 - t0
+        state["step_time"] += t2 - t1
+        state["steps"] += 1
+        state["substeps"] += int(venv.engine.substeps.sum())
+        state["ends"] += int(np.count_nonzero(term | trunc))
+
+    _warm_up(step)
+    rates = []
+    for _ in range(repeats):
+        state.update(steps=0, substeps=0, ends=0, step_time=0.0, act_time=0.0)
+        while state["step_time"] + state["act_time"] < min_time:
+            step()
+        rates.append((state["steps"] * num_envs / state["step_time"], state["substeps"] / state["step_time"],
+                      state["ends"] / (state["steps"] * num_envs), state["act_time"] / state["steps"]))
+    env_rate, substep_rate, ends, act = (statistics.median(r[i] for r in rates) for i in range(4))
+    n = venv.scenario.n_followers
+    venv.close()
+    return {"stream": stream, "num_envs": num_envs, "n_followers": n, "env_steps_per_s": env_rate,
+            "substeps_per_env_step": substep_rate / env_rate, "follower_substeps_per_s": substep_rate * n,
+            "episode_ends_per_env_step": ends, "action_ms_per_step": 1e3 * act}
+
+
+# -------------------------------------------------------------------------- sweeps
 def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float, threads: int = 1) -> dict:
     """Case 1 under the paper's (clockwise) open-loop leader, from the 0.05 ball (which it always
     confines), after a 200-step warm-up: the motion a training or ROA run spends its time in."""
@@ -71,21 +171,25 @@ def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float,
 
     _warm_up(step)
     state.update(substeps=0, k0=state["k"])
-    steps_rate = _median_rate(step, num_envs, repeats, min_time)
+    clock = _clock if threads == 1 else time.perf_counter  # other threads' work is not this thread's time
+    steps_rate = _median_rate(step, num_envs, repeats, min_time, clock)
     substeps_per_env_step = state["substeps"] / max(1, (state["k"] - state["k0"]) * num_envs)
     return {"num_envs": num_envs, "n_followers": n_followers, "threads": threads, "env_steps_per_s": steps_rate,
             "substeps_per_env_step": substeps_per_env_step,
             "follower_substeps_per_s": steps_rate * substeps_per_env_step * n_followers}
 
 
-def _single_stepper(wrapped: bool):
-    env = gym.make(ENV_ID, init_radius=0.05) if wrapped else gym.make(ENV_ID, init_radius=0.05).unwrapped
+def _single_stepper(wrapped: bool, stream: str = "open_loop") -> Callable[[], None]:
+    kw = {"init_radius": 0.05} if stream == "open_loop" else {}
+    env = gym.make(ENV_ID, **kw) if wrapped else gym.make(ENV_ID, **kw).unwrapped
     env.reset(seed=0)
     leader = OpenLoopLeader(env.unwrapped.scenario, direction=-1)
+    rng = np.random.default_rng(0)
     k = [0]
 
     def step():
-        _, _, term, trunc, _ = env.step(leader.action(k[0]))
+        action = leader.action(k[0]) if stream == "open_loop" else rng.uniform(-1.0, 1.0, 2)
+        _, _, term, trunc, _ = env.step(action)
         k[0] += 1
         if term or trunc:
             env.reset()
@@ -95,7 +199,7 @@ def _single_stepper(wrapped: bool):
     return step
 
 
-def _pendulum_stepper():
+def _pendulum_stepper() -> Callable[[], None]:
     env = gym.make("Pendulum-v1").unwrapped
     env.reset(seed=0)
     action = np.array([0.1], dtype=np.float32)
@@ -103,17 +207,20 @@ def _pendulum_stepper():
 
 
 def bench_single_vs_pendulum(repeats: int, min_time: float) -> dict:
-    """Pendulum, ConfineEnv unwrapped and wrapped, measured in alternation; each ratio is the
-    median of per-round ratios, so a slow spell of the machine hits both sides of a ratio."""
-    steppers = {"pendulum": _pendulum_stepper(), "unwrapped": _single_stepper(False), "wrapped": _single_stepper(True)}
+    """Pendulum and ConfineEnv (unwrapped under the open loop and random actions, wrapped under
+    the open loop) measured in alternation; each ratio is the median of per-round ratios, so a
+    slow spell of the machine hits both sides of a ratio."""
+    steppers = {"pendulum": _pendulum_stepper(), "unwrapped": _single_stepper(False),
+                "unwrapped_random": _single_stepper(False, "random"), "wrapped": _single_stepper(True)}
     rounds = {name: [] for name in steppers}
     for _ in range(repeats):
         for name, fn in steppers.items():
             rounds[name].append(_median_rate(fn, 1, 1, min_time))
     out = {f"{name}_steps_per_s": statistics.median(r) for name, r in rounds.items()}
-    for name in ("unwrapped", "wrapped"):
-        out[f"{name}_over_pendulum"] = statistics.median(
-            [a / b for a, b in zip(rounds[name], rounds["pendulum"])])
+    for name in ("unwrapped", "unwrapped_random", "wrapped"):
+        ratios = [a / b for a, b in zip(rounds[name], rounds["pendulum"])]
+        out[f"{name}_over_pendulum"] = statistics.median(ratios)
+        out[f"{name}_over_pendulum_range"] = (min(ratios), max(ratios))
     return out
 
 
@@ -133,7 +240,6 @@ def bench_cartpole_vector(num_envs: int, repeats: int, min_time: float) -> float
 
 
 def _make_single():
-
     return gym.make(ENV_ID)
 
 
@@ -156,7 +262,7 @@ def bench_ppo_rollout(num_envs: int, n_steps: int, repeats: int) -> dict:
         _, callback = model._setup_learn(total_timesteps=10**9, callback=NoOp())
         rates = []
         for _ in range(repeats):
-            start = time.perf_counter()
+            start = time.perf_counter()  # wall clock: the subprocesses' time counts here
             model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=n_steps)
             rates.append(n_steps * num_envs / (time.perf_counter() - start))
         venv.close()
@@ -184,8 +290,11 @@ def run(quick: bool = False) -> dict:
     num_envs_list = [1, 64, 1024, 4096]
     followers_list = [1, 3, 10] if quick else [1, 3, 10, 100]
     results: dict = {"cpu": cpu_name(), "cores": os.cpu_count(), "python": sys.version.split()[0],
-                     "numpy": np.__version__, "gymnasium": gym.__version__, "quick": quick}
+                     "numpy": np.__version__, "numba": numba.__version__, "gymnasium": gym.__version__,
+                     "quick": quick, "flops_per_follower_substep": FLOPS_PER_FOLLOWER_SUBSTEP}
+    results["fma_flops"] = fma_flops()
     results["single"] = bench_single_vs_pendulum(2 * repeats + 1, min_time)
+    results["streams"] = [bench_stream(s, b, repeats, min_time) for b in (64, 4096) for s in STREAMS]
     results["vector"] = []
     for n in followers_list:
         for b in num_envs_list:
@@ -195,21 +304,44 @@ def run(quick: bool = False) -> dict:
     results["vector"].append(bench_vector(4096, 3, repeats, min_time, threads=os.cpu_count() or 1))
     results["cartpole_vector"] = {b: bench_cartpole_vector(b, repeats, min_time) for b in num_envs_list}
     results["ppo_rollout"] = bench_ppo_rollout(8, 64 if quick else 256, 2 if quick else 3)
+    by = {(r["stream"], r["num_envs"]): r for r in results["streams"]}
+    results["random_over_policy_4096"] = (by[("random", 4096)]["env_steps_per_s"]
+                                          / by[("policy", 4096)]["env_steps_per_s"])
+    kernel = by[("open_loop", 4096)]["follower_substeps_per_s"]
+    results["kernel_fraction_of_fma_peak"] = kernel * FLOPS_PER_FOLLOWER_SUBSTEP / results["fma_flops"]
     return results
 
 
 def table(res: dict) -> str:
     one = res["single"]
-    lines = [f"CPU: {res['cpu']} ({res['cores']} cores), one thread; medians of repeats.", "",
-             "| what | env-steps/s | ratio (median of alternating rounds) |", "|---|---|---|",
+
+    def ratio(name: str) -> str:
+        lo, hi = one[f"{name}_over_pendulum_range"]
+        return f"{one[f'{name}_over_pendulum']:.2f} x Pendulum ({lo:.2f}-{hi:.2f})"
+
+    lines = [f"CPU: {res['cpu']} ({res['cores']} cores), one thread; medians of repeats (thread CPU time).", "",
+             "| what | env-steps/s | ratio (median and range of alternating rounds) |", "|---|---|---|",
              f"| Pendulum-v1, unwrapped (yardstick) | {one['pendulum_steps_per_s']:,.0f} | 1.00 |",
-             f"| ConfineEnv, unwrapped | {one['unwrapped_steps_per_s']:,.0f} | "
-             f"{one['unwrapped_over_pendulum']:.2f} x Pendulum |",
-             f"| ConfineEnv, gym.make (wrapped) | {one['wrapped_steps_per_s']:,.0f} | "
-             f"{one['wrapped_over_pendulum']:.2f} x Pendulum |", "",
-             "| num_envs | N | env-steps/s | substeps per env-step | follower-substeps/s "
-             "| CartPoleVectorEnv env-steps/s |",
-             "|---|---|---|---|---|---|"]
+             f"| ConfineEnv, unwrapped, open loop | {one['unwrapped_steps_per_s']:,.0f} | {ratio('unwrapped')} |",
+             f"| ConfineEnv, unwrapped, random actions | {one['unwrapped_random_steps_per_s']:,.0f} | "
+             f"{ratio('unwrapped_random')} |",
+             f"| ConfineEnv, gym.make (wrapped), open loop | {one['wrapped_steps_per_s']:,.0f} | {ratio('wrapped')} |",
+             "", "| action stream | num_envs x N | env-steps/s | substeps per env-step | follower-substeps/s "
+             "| episode ends per env-step | actions (ms/step, untimed) | CartPoleVectorEnv env-steps/s |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in res["streams"]:
+        cart = res["cartpole_vector"][r["num_envs"]]
+        lines.append(f"| {r['stream']} | {r['num_envs']} x {r['n_followers']} | {r['env_steps_per_s']:,.0f} | "
+                     f"{r['substeps_per_env_step']:.2f} | {r['follower_substeps_per_s'] / 1e6:,.1f} M | "
+                     f"{r['episode_ends_per_env_step']:.4f} | {r['action_ms_per_step']:.2f} | {cart:,.0f} |")
+    lines += ["", f"Random over shipped policy, 4096 x 3: {res['random_over_policy_4096']:.2f}. "
+              f"FMA peak of this core: {res['fma_flops'] / 1e9:.1f} GFLOP/s; the kernel (open loop, 4096 x 3, "
+              f"{res['flops_per_follower_substep']} flops per follower-substep) reaches "
+              f"{100 * res['kernel_fraction_of_fma_peak']:.0f}% of it (50% is its ceiling without fused "
+              "multiply-adds).", "",
+              "| num_envs | N | env-steps/s | substeps per env-step | follower-substeps/s "
+              "| CartPoleVectorEnv env-steps/s |",
+              "|---|---|---|---|---|---|"]
     for row in res["vector"]:
         cart = res["cartpole_vector"][row["num_envs"]]
         threads = "" if row["threads"] == 1 else f" ({row['threads']} threads)"

@@ -12,7 +12,8 @@ an edit of any of them selects a fresh directory, so a stale kernel cannot run.
 imported and before any of its compiled modules is; it is written to ``numba.config.CACHE_DIR``
 and ``$NUMBA_CACHE_DIR`` (numba re-reads its settings from the environment before compiling, and
 subprocesses then agree). Other packages' ``cache=True`` functions compiled later in the same
-process are cached there too, which is harmless. Directories of older hashes may be deleted.
+process are cached there too, which is harmless. Directories of other hashes untouched for a week
+are deleted (every edit of a compiled module leaves one behind).
 """
 
 from __future__ import annotations
@@ -20,18 +21,21 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import shutil
 import tempfile
+import time
 from collections.abc import Iterable
 from pathlib import Path
 
 import numba
 
-__all__ = ["PACKAGE_DIR", "compiled_sources", "source_hash", "cache_dir", "configure", "CACHE_DIR"]
+__all__ = ["PACKAGE_DIR", "CACHE_DIR", "compiled_sources", "source_hash", "cache_dir", "prune", "configure"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 _PREFIX = "confine_env-"
 _OURS = re.compile(re.escape(_PREFIX) + r"[0-9a-f]{16}")
 _USES_NUMBA = re.compile(rb"^\s*(import numba|from numba)", re.MULTILINE)
+STALE_AFTER_S = 7 * 24 * 3600
 
 
 def compiled_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
@@ -78,11 +82,31 @@ def cache_dir(digest: str, base: str | os.PathLike | None = None) -> Path:
     return Path(base) / (_PREFIX + digest)
 
 
+def prune(path: Path, stale_after_s: float = STALE_AFTER_S) -> list[Path]:
+    """Delete the cache directories beside ``path`` (other hashes) untouched for ``stale_after_s``;
+    returns them. Errors (another process deleting or using one) are ignored."""
+    removed = []
+    try:
+        siblings = list(path.parent.iterdir())
+    except OSError:
+        return removed
+    now = time.time()
+    for other in siblings:
+        try:
+            if other != path and _OURS.fullmatch(other.name) and now - other.stat().st_mtime > stale_after_s:
+                shutil.rmtree(other)
+                removed.append(other)
+        except OSError:
+            pass
+    return removed
+
+
 def configure() -> Path:
     """Point numba's cache at the directory for the current sources; returns it."""
     path = cache_dir(source_hash(compiled_sources()))
     numba.config.CACHE_DIR = str(path)
     os.environ["NUMBA_CACHE_DIR"] = str(path)
+    prune(path)
     return path
 
 

@@ -353,26 +353,33 @@ class BatchEngine:
                           self._config.scales, out)
         return out
 
-    def infos(self) -> dict[str, np.ndarray]:
-        """The batched ``info`` of every lane (fresh arrays, leading size B), keys :data:`INFO_KEYS`:
-        raw physical state, the Definition's status and the last step's outcome."""
-        one = self.n_leaders == 1
+    def infos(self, lane: int | None = None) -> dict:
+        """The ``info`` of every lane (fresh arrays, leading size B) or, for ``lane``, of that lane
+        alone (arrays without the lane axis, Python scalars). Keys :data:`INFO_KEYS`: raw physical
+        state, the Definition's status and the last step's outcome."""
+        i = slice(None) if lane is None else lane
+        leader, leader_vel = (self.leader[:, 0], self.leader_vel[:, 0]) if self.n_leaders == 1 else \
+            (self.leader, self.leader_vel)
+
+        def scalar(values: np.ndarray):
+            return values.copy() if lane is None else values[lane].item()
+
         return {
-            "t": self.t.copy(),
-            "followers": self.fol.transpose(2, 1, 0).copy(),  # (B, N, 4) absolute [x, y, vx, vy]
-            "leader": (self.leader[:, 0].T if one else self.leader.transpose(2, 1, 0)).copy(),
-            "leader_velocity": (self.leader_vel[:, 0].T if one else self.leader_vel.transpose(2, 1, 0)).copy(),
-            "target": self.target_pos.T.copy(),
-            "confined": self.confined.copy(),
-            "cost": self.cost.copy(),
-            "leader_distance": self.leader_distance.copy(),
-            "termination_reason": self.reason.astype(np.int64),
-            "substeps": self.substeps.copy(),
+            "t": scalar(self.t),
+            "followers": self.fol[..., i].T.copy(),  # (B, N, 4) or (N, 4), absolute [x, y, vx, vy]
+            "leader": leader[..., i].T.copy(),
+            "leader_velocity": leader_vel[..., i].T.copy(),
+            "target": self.target_pos[:, i].T.copy(),
+            "confined": scalar(self.confined),
+            "cost": scalar(self.cost),
+            "leader_distance": scalar(self.leader_distance),
+            "termination_reason": scalar(self.reason.astype(np.int64)),
+            "substeps": scalar(self.substeps),
         }
 
     def lane_info(self, lane: int) -> dict:
-        """The ``info`` of one lane: arrays for the arrays, Python scalars for the scalars."""
-        return {k: (v[lane].item() if v.ndim == 1 else v[lane]) for k, v in self.infos().items()}
+        """The ``info`` of one lane: :meth:`infos` of that lane."""
+        return self.infos(lane)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -11,13 +11,22 @@ Leader. Over one control interval the leader moves at constant velocity ``u`` (z
 hold), so its path is exactly ``p_l(t0 + s) = p_l(t0) + u s``.
 
 Integrator. Dormand-Prince 5(4) with an embedded error estimate and a step-size controller per
-lane (``h <- h * clip(0.9 q^(-1/4), 0.2, 5)`` for error ratio q: the exponent 1/4 instead of the
-textbook 1/5 is slightly more cautious and costs two square roots instead of a ``pow``). Each
-lane takes as many substeps as its own error demands (many in close passes, few in ordinary
-motion), while all lanes of a block advance through the same vectorised arithmetic.
-A lane's arithmetic never depends on the other lanes, so lane b of a batch is bit-identical to
-the same episode simulated alone. The suggested substep ``h[b]`` is carried from one interval to
-the next (it is part of the episode state).
+lane (``h <- h * clip(SAFETY q^(-1/4), MAX_SHRINK, MAX_GROWTH)`` for error ratio q: the exponent
+1/4 instead of the textbook 1/5 is slightly more cautious and costs two square roots instead of a
+``pow``). Each lane takes as many substeps as its own error demands (many in close passes, few in
+ordinary motion). The suggested substep ``h[b]`` is carried from one interval to the next (it is
+part of the episode state).
+
+Scheduling. Lanes are integrated ``_BLOCK`` at a time, each in a slot of the block's work arrays,
+all slots advancing together through the same vectorised arithmetic, one substep at a time. A
+lane that finishes its interval hands its slot to the next waiting lane at once, so a lane in a
+close pass holds back no other. Two paths do the arithmetic: for uncoupled followers, one leader
+and integer alpha (the paper's setting) each follower's seven stages stay in registers; coupled
+followers, several leaders and other alpha go stage-major, each stage one pass over all followers
+(the consensus term needs every follower's stage value). Both perform each lane's floating-point
+operations in the same order, so they agree bit for bit, and a lane's arithmetic never depends on
+the other lanes or on its slot: lane b of a batch is bit-identical to the same episode simulated
+alone, with or without threads.
 
 Powers. ``|d|^(2 alpha) = (r^2)^alpha`` is computed in :func:`inv_pow`, the one place that
 decides it: integer alpha by repeated squaring, half-integer alpha by squaring and one sqrt,
@@ -39,6 +48,7 @@ __all__ = [
     "STATUS_OK",
     "STATUS_FAILED",
     "R2_FLOOR",
+    "FLOPS_PER_FOLLOWER_SUBSTEP",
     "KernelParams",
     "inv_pow",
     "power_mode",
@@ -72,7 +82,14 @@ _A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -
 _B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
 # 5th-order minus embedded 4th-order weights: the local error estimate.
 _E1, _E3, _E4, _E5, _E6, _E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40
-_BLOCK = 64  # lanes integrated together: the stage arrays of a block stay in L1/L2 cache
+# Floating-point operations per follower-substep of the register path (one leader, integer alpha),
+# each +, -, *, / one, max and abs none: 6 right-hand sides of 25 (2 for d, 3 for |d|^2, 12 for the
+# power by squaring over _MAX_POW_BITS bits, 1 division, 1 for A, 2 for g d, 4 for the damping),
+# 46 per component for the six stage combinations (one of m stages costs 2 m + 1), 6 per stage for
+# 5 stage times and leader positions, 15 per component for the error ratio. The benchmark's
+# fraction of peak uses it.
+FLOPS_PER_FOLLOWER_SUBSTEP = 6 * 25 + 4 * 46 + 5 * 6 + 4 * 15
+_BLOCK = 64  # slots integrated together: a block's work arrays stay in the L1 cache for small N
 _FRESH_PASS = 16  # refilled slots get their first stage in one vector pass when >= 1 / this of all
 
 
@@ -155,24 +172,24 @@ def _f(z, lx, ly, F, mode):
 
 @_jit
 def _rhs(y, lx, ly, out, o, b0, b1, P):
-    """``out[:, o:o + 4] = f(y[:, 0:4])`` for lanes ``b0 .. b1`` (arrays ``[follower, component,
-    lane]``): eq:MainSys with the repulsions of every leader summed (``lx, ly`` are ``(M, lanes)``),
-    plus the Remark's consensus term."""
-    N = y.shape[0]
+    """``out[o:o + 4] = f(y[0:4])`` for lanes ``b0 .. b1`` of arrays ``[component, follower, lane]``:
+    eq:MainSys with the repulsions of every leader summed (``lx, ly`` are ``(M, lanes)``), plus the
+    Remark's consensus term."""
+    N = y.shape[1]
     F = _force(P)
     for i in range(N):
         for b in range(b0, b1):
-            gx, gy = _repulsion(y[i, 0, b], y[i, 1, b], lx[0, b], ly[0, b], F, F.power_mode)
-            out[i, o, b] = y[i, 2, b]
-            out[i, o + 1, b] = y[i, 3, b]
-            out[i, o + 2, b] = gx - F.k * y[i, 2, b]
-            out[i, o + 3, b] = gy - F.k * y[i, 3, b]
+            gx, gy = _repulsion(y[0, i, b], y[1, i, b], lx[0, b], ly[0, b], F, F.power_mode)
+            out[o, i, b] = y[2, i, b]
+            out[o + 1, i, b] = y[3, i, b]
+            out[o + 2, i, b] = gx - F.k * y[2, i, b]
+            out[o + 3, i, b] = gy - F.k * y[3, i, b]
     for j in range(1, lx.shape[0]):  # further leaders (the multi-leader env)
         for i in range(N):
             for b in range(b0, b1):
-                gx, gy = _repulsion(y[i, 0, b], y[i, 1, b], lx[j, b], ly[j, b], F, F.power_mode)
-                out[i, o + 2, b] += gx
-                out[i, o + 3, b] += gy
+                gx, gy = _repulsion(y[0, i, b], y[1, i, b], lx[j, b], ly[j, b], F, F.power_mode)
+                out[o + 2, i, b] += gx
+                out[o + 3, i, b] += gy
     if P.coupled:
         lap, cp, cv = P.laplacian, P.consensus_position_gain, P.consensus_velocity_gain
         for i in range(N):
@@ -180,8 +197,8 @@ def _rhs(y, lx, ly, out, o, b0, b1, P):
                 w = lap[i, j]
                 if w != 0.0:
                     for b in range(b0, b1):
-                        out[i, o + 2, b] -= w * (cp * y[j, 0, b] + cv * y[j, 2, b])
-                        out[i, o + 3, b] -= w * (cp * y[j, 1, b] + cv * y[j, 3, b])
+                        out[o + 2, i, b] -= w * (cp * y[0, j, b] + cv * y[2, j, b])
+                        out[o + 3, i, b] -= w * (cp * y[1, j, b] + cv * y[3, j, b])
 
 
 # ------------------------------------------------------ Dormand-Prince arithmetic, one place each
@@ -233,10 +250,12 @@ def _step_factor(q):
 
 
 # ------------------------------------------------------------ one substep of every slot, two ways
-# Work arrays are ``[follower, row, slot]``: ``Y`` the state, ``K0`` its first stage f(Y) (the
-# last stage of the previous accepted step), ``YS`` rows 0-3 a stage state or the step's new
-# state, rows 4-7 its last stage and row 8 the follower's error ratio; ``L`` rows 0-3 the leader's
-# position and velocity. Each step leaves the new state, its last stage and the error in ``YS``.
+# The scheduler's work arrays are ``[follower, row, slot]`` with constant inner extents: ``Y`` the
+# state, ``K0`` its first stage f(Y) (the last stage of the previous accepted step), ``YS`` rows
+# 0-3 the step's new state, rows 4-7 its last stage and row 8 each follower's error ratio; ``L``
+# rows 0-3 the leader's position and velocity ``[row, leader, slot]``. The stage-major path works
+# in row-major copies ``[row, follower, slot]``: LLVM vectorises its loops in that layout only
+# (measured: 2-4x slower in the other), and the register path's in the first only.
 _YS_ROWS = 9
 
 
@@ -297,58 +316,45 @@ def _step_registers(Y, K0, YS, L, tau, hs, nb, F, rtol, atol):
 
 
 @numba.njit(inline="always")
-def _first_stages_registers(Y, K0, L, tau, hs, fresh, b0, b1, F):
-    """``K0 = f(Y)`` at the interval's start, as the stage-major path computes it, for the slots
-    ``b0 .. b1`` marked ``fresh`` (vectorised when the range is long)."""
-    for i in range(Y.shape[0]):
-        for s in range(b0, b1):
-            if fresh[s]:
-                ts = tau[s] + 0.0 * hs[s]
-                K0[i, 0, s], K0[i, 1, s], K0[i, 2, s], K0[i, 3, s] = _f(
-                    (Y[i, 0, s], Y[i, 1, s], Y[i, 2, s], Y[i, 3, s]), L[0, 0, s] + L[2, 0, s] * ts,
-                    L[1, 0, s] + L[3, 0, s] * ts, F, POW_INTEGER)
-
-
-@numba.njit(inline="always")
 def _comb1(o, y, h, nb, a0, k0):
-    for i in range(y.shape[0]):
-        for c in range(4):
+    for c in range(4):
+        for i in range(y.shape[1]):
             for b in range(nb):
-                o[i, c, b] = _lc1(y[i, c, b], h[b], a0, k0[i, c, b])
+                o[c, i, b] = _lc1(y[c, i, b], h[b], a0, k0[c, i, b])
 
 
 @numba.njit(inline="always")
 def _comb2(o, y, h, nb, a0, k0, a1, k1):
-    for i in range(y.shape[0]):
-        for c in range(4):
+    for c in range(4):
+        for i in range(y.shape[1]):
             for b in range(nb):
-                o[i, c, b] = _lc2(y[i, c, b], h[b], a0, k0[i, c, b], a1, k1[i, c, b])
+                o[c, i, b] = _lc2(y[c, i, b], h[b], a0, k0[c, i, b], a1, k1[c, i, b])
 
 
 @numba.njit(inline="always")
 def _comb3(o, y, h, nb, a0, k0, a1, k1, a2, k2):
-    for i in range(y.shape[0]):
-        for c in range(4):
+    for c in range(4):
+        for i in range(y.shape[1]):
             for b in range(nb):
-                o[i, c, b] = _lc3(y[i, c, b], h[b], a0, k0[i, c, b], a1, k1[i, c, b], a2, k2[i, c, b])
+                o[c, i, b] = _lc3(y[c, i, b], h[b], a0, k0[c, i, b], a1, k1[c, i, b], a2, k2[c, i, b])
 
 
 @numba.njit(inline="always")
 def _comb4(o, y, h, nb, a0, k0, a1, k1, a2, k2, a3, k3):
-    for i in range(y.shape[0]):
-        for c in range(4):
+    for c in range(4):
+        for i in range(y.shape[1]):
             for b in range(nb):
-                o[i, c, b] = _lc4(y[i, c, b], h[b], a0, k0[i, c, b], a1, k1[i, c, b], a2, k2[i, c, b],
-                                  a3, k3[i, c, b])
+                o[c, i, b] = _lc4(y[c, i, b], h[b], a0, k0[c, i, b], a1, k1[c, i, b], a2, k2[c, i, b],
+                                  a3, k3[c, i, b])
 
 
 @numba.njit(inline="always")
 def _comb5(o, y, h, nb, a0, k0, a1, k1, a2, k2, a3, k3, a4, k4):
-    for i in range(y.shape[0]):
-        for c in range(4):
+    for c in range(4):
+        for i in range(y.shape[1]):
             for b in range(nb):
-                o[i, c, b] = _lc5(y[i, c, b], h[b], a0, k0[i, c, b], a1, k1[i, c, b], a2, k2[i, c, b],
-                                  a3, k3[i, c, b], a4, k4[i, c, b])
+                o[c, i, b] = _lc5(y[c, i, b], h[b], a0, k0[c, i, b], a1, k1[c, i, b], a2, k2[c, i, b],
+                                  a3, k3[c, i, b], a4, k4[c, i, b])
 
 
 @numba.njit(inline="always")
@@ -361,10 +367,31 @@ def _stage_leader(lx, ly, L, tau, hs, c, b0, b1):
             ly[j, b] = L[1, j, b] + L[3, j, b] * ts
 
 
+@numba.njit(inline="always")
+def _to_rows(A, out, rows, b0, b1):
+    """``out[r, i, s] = A[i, r, s]`` for rows ``< rows`` and slots ``b0 .. b1``."""
+    for r in range(rows):
+        for i in range(A.shape[0]):
+            for s in range(b0, b1):
+                out[r, i, s] = A[i, r, s]
+
+
+@numba.njit(inline="always")
+def _from_rows(A, out, rows, nb):
+    """``out[i, r, s] = A[r, i, s]`` for rows ``< rows`` and slots ``< nb``."""
+    for i in range(out.shape[0]):
+        for r in range(rows):
+            for s in range(nb):
+                out[i, r, s] = A[r, i, s]
+
+
 @_jit
-def _step_stages(Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P):
+def _step_stages(Y_, K0_, YS_, Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P):
     """Stage-major: each stage is one pass over every follower of every slot, so the consensus
-    coupling and several leaders see all followers' stage values. ``KS`` holds stages 2-6."""
+    coupling and several leaders see all followers' stage values. Works in the row-major copies
+    ``Y, K0, YS`` of the scheduler's ``Y_, K0_, YS_``; ``KS`` holds stages 2-6."""
+    _to_rows(Y_, Y, 4, 0, nb)
+    _to_rows(K0_, K0, 4, 0, nb)
     k1, k2, k3, k4, k5 = KS[0], KS[1], KS[2], KS[3], KS[4]
     _comb1(YS, Y, hs, nb, _A21, K0)
     _stage_leader(lx, ly, L, tau, hs, _C2, 0, nb)
@@ -385,19 +412,43 @@ def _step_stages(Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P):
     _comb5(YS, Y, hs, nb, _B1, K0, _B3, k2, _B4, k3, _B5, k4, _B6, k5)
     _rhs(YS, lx, ly, YS, 4, 0, nb, P)
     rtol, atol = P.rtol, P.atol
-    for i in range(Y.shape[0]):
+    for i in range(Y.shape[1]):
         for b in range(nb):
-            YS[i, 8, b] = max(max(_error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, 0, b, rtol, atol),
-                                  _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, 1, b, rtol, atol)),
-                              max(_error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, 2, b, rtol, atol),
-                                  _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, 3, b, rtol, atol)))
+            YS[8, i, b] = max(max(_error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, 0, i, b, rtol, atol),
+                                  _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, 1, i, b, rtol, atol)),
+                              max(_error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, 2, i, b, rtol, atol),
+                                  _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, 3, i, b, rtol, atol)))
+    _from_rows(YS, YS_, _YS_ROWS, nb)
 
 
 @numba.njit(inline="always")
-def _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, i, c, b, rtol, atol):
+def _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, c, i, b, rtol, atol):
     """The stage-major path's error ratio of component ``c`` of follower ``i`` in slot ``b``."""
-    e = _error_estimate(hs[b], K0[i, c, b], k2[i, c, b], k3[i, c, b], k4[i, c, b], k5[i, c, b], YS[i, 4 + c, b])
-    return _error_ratio(e, Y[i, c, b], YS[i, c, b], rtol, atol)
+    e = _error_estimate(hs[b], K0[c, i, b], k2[c, i, b], k3[c, i, b], k4[c, i, b], k5[c, i, b], YS[4 + c, i, b])
+    return _error_ratio(e, Y[c, i, b], YS[c, i, b], rtol, atol)
+
+
+@numba.njit(inline="always")
+def _first_stages(Y, K0, Yr, KS, L, lx, ly, tau, hs, fresh, b0, b1, P, F, registers):
+    """``K0 = f(Y)`` at the interval's start, as the stage-major path computes it, for the slots
+    ``b0 .. b1`` marked ``fresh`` (vectorised when the range is long)."""
+    if registers:
+        for i in range(Y.shape[0]):
+            for s in range(b0, b1):
+                if fresh[s]:
+                    ts = tau[s] + 0.0 * hs[s]
+                    K0[i, 0, s], K0[i, 1, s], K0[i, 2, s], K0[i, 3, s] = _f(
+                        (Y[i, 0, s], Y[i, 1, s], Y[i, 2, s], Y[i, 3, s]), L[0, 0, s] + L[2, 0, s] * ts,
+                        L[1, 0, s] + L[3, 0, s] * ts, F, POW_INTEGER)
+    else:  # in the row-major copy, then only the fresh slots' values
+        _to_rows(Y, Yr, 4, b0, b1)
+        _stage_leader(lx, ly, L, tau, hs, 0.0, b0, b1)
+        _rhs(Yr, lx, ly, KS[0], 0, b0, b1, P)
+        for i in range(Y.shape[0]):
+            for c in range(4):
+                for s in range(b0, b1):
+                    if fresh[s]:
+                        K0[i, c, s] = KS[0, c, i, s]
 
 
 # ------------------------------------------------------------------ scheduling lanes on slots
@@ -406,14 +457,19 @@ def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 
     """Lanes ``lo .. hi`` over one interval. ``_BLOCK`` slots are integrated together; a lane that
     finishes its interval hands its slot to the next waiting lane at once, so a lane that needs
     many substeps (a close pass) holds back no other. A lane's arithmetic is the same whichever
-    slot it is in and whatever shares the block."""
+    slot it is in and whatever shares the block. The register path serves uncoupled followers, one
+    leader and integer alpha (the paper's setting); the rest takes the stage-major path."""
     N, M, W = fol.shape[1], lpos.shape[1], _BLOCK
     registers = not P.coupled and M == 1 and P.power_mode == POW_INTEGER
     F, rtol, atol = _force(P), P.rtol, P.atol
     Y = np.empty((N, 4, W))
     K0 = np.empty((N, 4, W))
     YS = np.empty((N, _YS_ROWS, W))
-    KS = np.empty((0 if registers else 5, N, 4, W))
+    Ns = 0 if registers else N  # the stage-major path's row-major copies and stages 2-6
+    Yr = np.empty((4, Ns, W))
+    K0r = np.empty((4, Ns, W))
+    YSr = np.empty((_YS_ROWS, Ns, W))
+    KS = np.empty((5, 4, Ns, W))
     L = np.empty((4, M, W))
     lx = np.empty((M, W))
     ly = np.empty((M, W))
@@ -428,19 +484,21 @@ def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 
     fresh = np.zeros(W, dtype=np.bool_)  # refilled slots whose first stage is still to compute
     nb = 0
     waiting = lo
-    while nb < W and waiting < hi:  # the first lanes fill the slots; their first stage in one pass
+    while nb < W and waiting < hi:  # the first lanes fill the slots
         _load_lane(fol, lpos, lvel, dt, h, Y, L, tau, hs, hl, count, lane, done, nb, waiting)
+        fresh[nb] = True
         nb += 1
         waiting += 1
-    _stage_leader(lx, ly, L, tau, hs, 0.0, 0, nb)
-    _rhs(Y, lx, ly, K0, 0, 0, nb, P)
+    _first_stages(Y, K0, Yr, KS, L, lx, ly, tau, hs, fresh, 0, nb, P, F, registers)
+    for s in range(nb):
+        fresh[s] = False
     while nb > 0:
         for s in range(nb):
             hs[s] = min(hl[s], dt - tau[s])
         if registers:
             _step_registers(Y, K0, YS, L, tau, hs, nb, F, rtol, atol)
         else:
-            _step_stages(Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P)
+            _step_stages(Y, K0, YS, Yr, K0r, YSr, KS, L, lx, ly, tau, hs, nb, P)
         for s in range(nb):
             err[s] = 0.0
         for i in range(N):
@@ -492,25 +550,12 @@ def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 
                 if s < nb:  # move the last slot here (it may be finished too: look again)
                     _move_slot(Y, K0, L, tau, hl, count, lane, done, nb, s)
         if n_fresh > 0:
-            # One vector pass over all slots costs about as much as a few slots one by one.
-            whole = n_fresh * _FRESH_PASS >= nb
-            if registers and whole:
-                _first_stages_registers(Y, K0, L, tau, hs, fresh, 0, nb, F)
-            elif whole:  # into a free stage array, then only the fresh slots' values
-                _stage_leader(lx, ly, L, tau, hs, 0.0, 0, nb)
-                _rhs(Y, lx, ly, KS[0], 0, 0, nb, P)
-                for i in range(N):
-                    for c in range(4):
-                        for s in range(nb):
-                            if fresh[s]:
-                                K0[i, c, s] = KS[0, i, c, s]
+            if n_fresh * _FRESH_PASS >= nb:  # one vector pass costs about as much as a few slots
+                _first_stages(Y, K0, Yr, KS, L, lx, ly, tau, hs, fresh, 0, nb, P, F, registers)
             else:
                 for s in range(nb):
-                    if fresh[s] and registers:
-                        _first_stages_registers(Y, K0, L, tau, hs, fresh, s, s + 1, F)
-                    elif fresh[s]:
-                        _stage_leader(lx, ly, L, tau, hs, 0.0, s, s + 1)
-                        _rhs(Y, lx, ly, K0, 0, s, s + 1, P)
+                    if fresh[s]:
+                        _first_stages(Y, K0, Yr, KS, L, lx, ly, tau, hs, fresh, s, s + 1, P, F, registers)
             for s in range(nb):
                 fresh[s] = False
 
@@ -627,10 +672,10 @@ def _derivative(y, lpos, out, P):
 def follower_derivative(fol: np.ndarray, leader_pos: np.ndarray, args: KernelParams) -> np.ndarray:
     """``d fol / dt`` of eq:MainSys for ``fol`` ``(4, N, B)`` and leader positions ``(2, B)`` or
     ``(2, M, B)``."""
-    y = np.ascontiguousarray(np.asarray(fol, dtype=float).transpose(1, 0, 2))  # the kernel's [i, c, b]
-    out = np.empty_like(y)
+    fol = np.ascontiguousarray(fol, dtype=float)
+    out = np.empty_like(fol)
     lpos = np.asarray(leader_pos, dtype=float)
     if lpos.ndim == 2:
         lpos = lpos[:, None, :]
-    _derivative(y, np.ascontiguousarray(lpos), out, args)
-    return np.ascontiguousarray(out.transpose(1, 0, 2))
+    _derivative(fol, np.ascontiguousarray(lpos), out, args)
+    return out

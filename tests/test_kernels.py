@@ -204,3 +204,57 @@ def test_threads_leave_numba_thread_count_as_it_was():
         assert numba.get_num_threads() == 1
     finally:
         numba.set_num_threads(saved)
+
+
+def _mixed_batch(B, N, seed, M=1):
+    """Lanes in ordinary motion and lanes in head-on close passes (many more substeps)."""
+    rng = np.random.default_rng(seed)
+    fol = rng.uniform(-0.4, 0.4, (4, N, B))
+    lead = rng.uniform(0.8, 1.2, (2, M, B))
+    vel = rng.uniform(-3, 3, (2, M, B))
+    close = rng.random(B) < 0.2
+    fol[0, :, close], fol[1, :, close] = 0.2, rng.uniform(-0.2, 0.2, (int(close.sum()), N))
+    fol[2, :, close], fol[3, :, close] = -15.0, 0.0
+    lead[0, :, close], lead[1, :, close], vel[0, :, close], vel[1, :, close] = -1.1, 0.0, 15.0, 0.0
+    return np.ascontiguousarray(fol), np.ascontiguousarray(lead), np.ascontiguousarray(vel)
+
+
+@pytest.mark.parametrize("M", [1, 2])
+def test_lanes_needing_many_substeps_leave_the_others_bit_identical(M):
+    """More lanes than one block holds, a fifth of them in close passes at alpha = 10: every lane of
+    the batch (serial or threaded) equals the same lane run alone, substeps included."""
+    B, N = 150, 2
+    fol, lead, vel = _mixed_batch(B, N, 11, M)
+    args = kernels.kernel_args(Physics(alpha=10.0), N, 1e-10, 1e-10)
+    results = []
+    for threads in (1, 2):
+        batch, h = fol.copy(), np.full(B, 0.02)
+        for _ in range(3):
+            status, n = kernels.integrate_interval(batch, lead, vel, 0.02, h, args, threads=threads)
+        results.append((batch, h, n))
+    assert n.max() > 5 * np.median(n)  # the close passes really are stiff
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    for b in (0, 1, 63, 64, 65, 100, 149):
+        one, h1 = np.ascontiguousarray(fol[:, :, b : b + 1]), np.array([0.02])
+        for _ in range(3):
+            _, n1 = kernels.integrate_interval(one, lead[..., b : b + 1].copy(), vel[..., b : b + 1].copy(), 0.02, h1,
+                                               args)
+        np.testing.assert_array_equal(one[:, :, 0], results[0][0][:, :, b])
+        assert h1[0] == results[0][1][b] and n1[0] == results[0][2][b]
+
+
+def test_register_path_is_bit_identical_to_the_stage_major_path():
+    """Uncoupled followers take the register path; a zero coupling forces the stage-major one,
+    which does the same arithmetic in another order of loops."""
+    B, N = 100, 3
+    fol, lead, vel = _mixed_batch(B, N, 5)
+    fast = kernels.kernel_args(Physics(), N, 1e-10, 1e-10)
+    staged = fast._replace(coupled=True, laplacian=np.zeros((N, N)))
+    out = []
+    for args in (fast, staged):
+        state, h = fol.copy(), np.full(B, 0.02)
+        for _ in range(3):
+            _, n = kernels.integrate_interval(state, lead, vel, 0.02, h, args)
+        out.append((state, h, n))
+    for a, b in zip(*out):
+        np.testing.assert_array_equal(a, b)

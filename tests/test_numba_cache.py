@@ -86,3 +86,16 @@ def test_an_edited_callee_in_another_module_is_not_run_stale(tmp_path):
     assert run(1) == "1"  # from the cache
     assert run(2) == "2"
     assert len(list((pkg / "__pycache__").glob("confine_env-*"))) == 2
+
+
+def test_directories_of_other_hashes_are_pruned_after_a_week(tmp_path):
+    current = tmp_path / ("confine_env-" + "0" * 16)
+    old, recent, foreign = (tmp_path / ("confine_env-" + "1" * 16), tmp_path / ("confine_env-" + "2" * 16),
+                            tmp_path / "other-cache")
+    for d in (current, old, recent, foreign):
+        d.mkdir()
+    week_ago = os.path.getmtime(current) - _numba_cache.STALE_AFTER_S - 60
+    for d in (current, old, foreign):
+        os.utime(d, (week_ago, week_ago))
+    assert _numba_cache.prune(current) == [old]
+    assert current.exists() and recent.exists() and foreign.exists() and not old.exists()

@@ -31,3 +31,37 @@ def test_values_at_the_bounds_are_kept():
     e.leader_vel[:, 0, 0] = [sc.leader_max_speed, -sc.leader_max_speed]
     e.fol[:, 0, 0] = [-10.0 * sc.physics.R, 10.0 * sc.physics.R, 10.0 * sc.velocity_scale, -10.0 * sc.velocity_scale]
     np.testing.assert_array_equal(e.observe()[0, 0, [0, 1, 4, 5, 6, 7, 8, 9]], [10, -10, 1, -1, -10, 10, 10, -10])
+
+
+def _sorted_state(engine, b):
+    """Lane b's global state from the engine's raw arrays, followers by decreasing target distance."""
+    sc = engine.scenario
+    R, vmax, vscale = sc.physics.R, sc.leader_max_speed, sc.velocity_scale
+    target, tv = engine.target_pos[:, b], engine.target_vel[:, b]
+    out = []
+    for j in range(engine.n_leaders):
+        out += [*np.clip((engine.leader[:, j, b] - target) / R, -10, 10),
+                *np.clip(engine.leader_vel[:, j, b] / vmax, -1, 1)]
+    out += [*np.clip(tv / vmax, -10, 10)]
+    fol = engine.fol[:, :, b].T
+    rel = fol[:, :2] - target
+    for i in sorted(range(len(fol)), key=lambda i: -(rel[i] @ rel[i])):
+        out += [*np.clip(rel[i] / R, -10, 10), *np.clip(fol[i, 2:] / vscale, -10, 10)]
+    return np.array(out, dtype=np.float32)
+
+
+def test_sorted_state_of_fewer_lanes_than_followers():
+    """``state()`` with the sorted encoding, one lane and five followers (more followers than lanes:
+    the encoder's scratch arrays are per follower), then three lanes."""
+    from confine_env import make_scenario
+    from confine_env.engine import BatchEngine
+
+    sc = make_scenario("case1", n_followers=5, n_leaders=2)
+    for lanes in (1, 3):
+        engine = BatchEngine(sc, lanes, "sorted")
+        rngs = [np.random.default_rng(k) for k in range(lanes)]
+        engine.reset(np.arange(lanes), rngs, {"init_radius": 0.6})
+        engine.step(np.random.default_rng(9).uniform(-1, 1, (lanes, 2, 2)))
+        state = engine.state()
+        for b in range(lanes):
+            np.testing.assert_allclose(state[b], _sorted_state(engine, b), rtol=2e-6, atol=1e-6)

@@ -199,3 +199,42 @@ def test_phased_leaders_predict_without_state():
         obs, *_ = env.step(want)
         k += 1
     assert k == env.scenario.max_steps
+
+
+def test_open_loop_actions_validate_omega_and_radius():
+    """omega in [0, pi / dt) and a finite radius > 0; at omega = 0 the leader only follows the target."""
+    from confine_env import make_scenario
+    from confine_env.open_loop import open_loop_actions
+
+    sc = make_scenario("case1", horizon=1.0)
+    g = sc.trajectory.position(np.arange(sc.max_steps + 1) * sc.dt / sc.T)
+    np.testing.assert_allclose(open_loop_actions(sc, omega=0.0, phase=0.0),
+                               np.diff(g, axis=1).T / sc.dt / sc.leader_max_speed, rtol=1e-9, atol=1e-12)
+    assert np.abs(open_loop_actions(sc, omega=1e-3, phase=0.0)).max() > 0
+    for omega in (-1e-9, -1.0, float("nan"), float("inf"), math.pi / sc.dt, 2 * math.pi / sc.dt):
+        with pytest.raises(ValueError, match="omega must be in"):
+            open_loop_actions(sc, omega=omega, phase=0.0)
+    for radius in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="radius must be a finite number > 0"):
+            open_loop_actions(sc, phase=0.0, radius=radius)
+    target = np.diff(g, axis=1).T / sc.dt / sc.leader_max_speed  # the orbit's part scales with the radius
+    np.testing.assert_allclose(open_loop_actions(sc, phase=0.0, radius=1e-3) - target,
+                               (open_loop_actions(sc, phase=0.0, radius=2e-3) - target) / 2, rtol=1e-7, atol=1e-12)
+
+
+@pytest.mark.parametrize("turns", [1.0, -1.0])  # the target's sense decides which sign is the largest component
+def test_a_speed_bound_at_the_orbits_largest_component_is_admissible_and_clipped(turns):
+    """The secant's largest component relative to the bound may exceed 1 by 1e-12 (rounding): such an
+    orbit is accepted and its actions are clipped into the box; 1e-11 beyond, or 1.5 x, it is refused."""
+    from confine_env import make_scenario
+    from confine_env.open_loop import open_loop_actions
+    from confine_env.trajectories import Circle
+
+    kw = {"horizon": 2.0, "trajectory": Circle(radius=2.0, turns=turns)}
+    top = np.abs(open_loop_actions(make_scenario("case1", **kw), phase=0.0)).max() * 15.0
+    a = open_loop_actions(make_scenario("case1", leader_max_speed=top * (1 - 1e-13), **kw), phase=0.0)
+    extreme = 1.0 if turns > 0 else -1.0
+    assert np.abs(a).max() == 1.0 and extreme in a  # clipped exactly onto the bound
+    for vmax in (top * (1 - 1e-11), top / 1.5):
+        with pytest.raises(ValueError, match="above leader_max_speed"):
+            open_loop_actions(make_scenario("case1", leader_max_speed=vmax, **kw), phase=0.0)

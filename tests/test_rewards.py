@@ -92,6 +92,7 @@ def _numpy_outcome(fol_xy, target, rel0, rel1, R, ef, outside, tracking, keepout
         "reward": inside - outside * out_term - tracking * track - keepout * cost,
         "cost": cost,
         "escaped": np.any(d > ef * R, axis=1),
+        "outside": np.any(d >= R, axis=1),
         "confined": confined & (inside == 1.0) & (cost == 0.0),
         "leader_distance": lead.min(axis=1),
         "leader_cost": (lead < R).astype(float).T,
@@ -144,8 +145,9 @@ def test_reward_cost_and_flags_match_numpy(case):
     got = outcome(fol, rel0.transpose(2, 1, 0), leader, target.T, sc, confined=confined)
     want = _numpy_outcome(fol_xy, target, rel0, rel1, R, ef, outside, tracking, keepout, confined)
     np.testing.assert_allclose(got["reward"], want["reward"], rtol=1e-12, atol=1e-12)
-    for key in ("cost", "escaped", "confined", "leader_cost"):
-        np.testing.assert_array_equal(got[key], want[key], err_msg=key)
+    for key in ("cost", "escaped", "confined", "leader_cost", "outside"):
+        if key in got:  # "outside": a follower at or beyond R at the step's end
+            np.testing.assert_array_equal(got[key], want[key], err_msg=key)
     np.testing.assert_allclose(got["leader_distance"], want["leader_distance"], rtol=1e-12, atol=1e-12 * R)
     # two-sided bounds: 1 at best; the capped outside term bounds it below, even on an escape
     low = -outside * (ef - 1.0) - tracking * ef - keepout
@@ -163,7 +165,7 @@ def test_distance_exactly_R_counts_as_outside_and_exactly_the_escape_radius_does
     at_R = np.array([[R], [0.0]])
     out = outcome(_fol([[R, 0.0]]), at_R, at_R, target, sc)
     assert out["reward"][0] == -0.25 * 1.0 and out["cost"][0] == 0.0 and not out["confined"][0]
-    assert out["leader_distance"][0] == R
+    assert out["leader_distance"][0] == R and out["leader_cost"][0, 0] == 0.0  # each leader's cost is strict too
     just_in = np.nextafter(R, 0.0)
     out = outcome(_fol([[just_in, 0.0]]), np.array([[just_in], [0.0]]), at_R, target, sc)
     assert out["cost"][0] == 1.0 and out["reward"][0] == pytest.approx(1.0 - 0.25 - 2.0, abs=1e-12)
@@ -184,3 +186,14 @@ def test_several_leaders_each_have_their_own_cost_and_the_lane_takes_the_closest
     # leader 1 moves from (-2, 0) to (2, 0.5): its chord passes the target at 1 / sqrt(16.25)
     np.testing.assert_allclose(out["leader_distance"][0], 1.0 / np.sqrt(16.25), rtol=1e-12)
     assert out["reward"][0] == pytest.approx(1.0 - 1.5)
+
+
+def test_a_leader_that_stands_still_is_measured_at_its_position():
+    """A zero-length chord (the leader did not move): its closest approach is its distance, inside R
+    a cost, outside none."""
+    sc = make_scenario("case1", keepout_penalty=1.0)
+    target = np.zeros((2, 1))
+    for x, cost in ((0.5, 1.0), (1.5, 0.0)):
+        at = np.array([[x], [0.0]])
+        out = outcome(_fol([[0.0, 0.2]]), at, at, target, sc)
+        assert out["leader_distance"][0] == x and out["cost"][0] == cost and out["leader_cost"][0, 0] == cost

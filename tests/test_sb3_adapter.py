@@ -132,3 +132,27 @@ def test_wrappers_and_ppo_smoke_run_with_seed():
     a, b = run(), run()
     for key in a:
         assert torch.equal(a[key], b[key]), key
+
+
+def test_set_options_apply_to_every_lane_at_the_next_reset_only():
+    """SB3's ``set_options`` (here ``init_radius=0``: every follower exactly at gamma(0)) applies to all
+    lanes, with one lane as with several, and is forgotten after that reset."""
+    for n in (1, 3):
+        venv = ConfineSB3VecEnv(num_envs=n)
+        venv.seed(0)
+        venv.set_options({"init_radius": 0.0})
+        obs = venv.reset()
+        want = ConfineEnv().reset(seed=0, options={"init_radius": 0.0})[0]
+        for lane in range(n):
+            np.testing.assert_array_equal(obs[lane], want)
+        assert not np.array_equal(venv.reset()[0], want)  # options are used once
+
+
+def test_get_attr_reads_the_episode_batch():
+    from gymnasium.vector import AutoresetMode
+
+    venv = ConfineSB3VecEnv(num_envs=3)
+    assert venv.get_attr("autoreset_mode") == [AutoresetMode.SAME_STEP] * 3
+    assert venv.get_attr("render_mode", [0, 2]) == [None, None]
+    venv.set_attr("marker", 5)
+    assert venv.get_attr("marker", [1]) == [5]

@@ -112,3 +112,29 @@ def test_reproduce_pheeno_reports_the_episodes_it_plots(tmp_path):
     assert robot["mean_deviation_cm"] > holo["mean_deviation_cm"]
     assert f"| robot | {robot['max_deviation_cm']:.2f} | {robot['mean_deviation_cm']:.2f} | yes |" in \
         format_pheeno_table(rows)
+
+
+@pytest.mark.parametrize("bound", [None, 1.5])
+def test_speed_and_turn_rate_bounds_hold_and_bind(bound):
+    """``robot_max_speed`` and ``robot_max_turn_rate`` bound the reported speed and the heading's
+    change over every step (RK4 substeps of a clipped rate), and they bind: the free robot, pushed
+    by a close leader and starting 2 rad off, exceeds both."""
+    kw = {"robot_min_speed": 0.0, "robot_sensing_period": 0.0}
+    if bound is not None:
+        kw.update(robot_max_speed=bound, robot_max_turn_rate=bound)
+    env = _robot_env(**kw)
+    env.reset(seed=0, options={"followers": [[67.0, 10.0, 0.0, 0.0]], "leader": [67.0, -15.0]})
+    env.engine.robot[4, 0, 0] += 2.0
+    dt = env.scenario.dt
+    speeds, turns = [], []
+    for _ in range(30):
+        heading = env.engine.robot[4, 0, 0]
+        *_, info = env.step(np.zeros(2))
+        speeds.append(np.linalg.norm(info["followers"][0, 2:]))
+        turn = (env.engine.robot[4, 0, 0] - heading + np.pi) % (2 * np.pi) - np.pi  # the heading is wrapped
+        turns.append(abs(turn) / dt)
+    if bound is None:
+        assert max(speeds) > 3 * 1.5 and max(turns) > 3 * 1.5
+    else:
+        assert max(speeds) <= 1.5 + 1e-12 and max(turns) <= 1.5 + 1e-6
+        assert max(speeds) > 1.5 - 1e-9 and max(turns) > 1.5 - 1e-6  # at the bound: it binds

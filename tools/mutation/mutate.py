@@ -80,9 +80,11 @@ TARGETS: dict[str, Target] = {
          "tests/test_multi_leader.py"),
         drop=("rewards.", "engine.")),
     "confine_env/engine.py": Target(
-        ("tests/test_observations.py", "tests/test_rewards.py", "tests/test_env.py", "tests/test_vector_env.py",
-         "tests/test_properties.py", "tests/test_open_loop.py", "tests/test_roa.py", "tests/test_unicycle.py",
-         "tests/test_multi_leader.py", "tests/test_sb3_adapter.py"),
+        ("tests/test_observations.py", "tests/test_observation_edges.py", "tests/test_rewards.py", "tests/test_env.py",
+         "tests/test_vector_env.py", "tests/test_properties.py", "tests/test_open_loop.py", "tests/test_roa.py",
+         "tests/test_unicycle.py", "tests/test_multi_leader.py", "tests/test_sb3_multi_agent.py",
+         "--deselect", "tests/test_multi_leader.py::test_shared_policy_ppo_with_a_seed_is_reproducible",
+         "--deselect", "tests/test_roa.py::test_cli_json"),  # training and a subprocess: slow, and covered
         drop=("engine.",)),
     "confine_env/vector_env.py": Target(("tests/test_vector_env.py", "tests/test_torchrl.py")),
     "confine_env/episodes.py": Target(("tests/test_vector_env.py", "tests/test_sb3_adapter.py",
@@ -90,13 +92,32 @@ TARGETS: dict[str, Target] = {
     "confine_env/sb3_vec_env.py": Target(("tests/test_sb3_adapter.py", "tests/test_sb3_multi_agent.py")),
     "confine_env/open_loop.py": Target(("tests/test_open_loop.py", "tests/test_multi_leader.py",
                                         "tests/test_policy_spec.py")),
-    "agents/loading.py": Target(("tests/test_policy_spec.py", "tests/test_evaluate.py", "tests/test_training.py")),
-    "agents/spec.py": Target(("tests/test_policy_spec.py", "tests/test_evaluate.py")),
+    "agents/loading.py": Target(("tests/test_loading.py", "tests/test_policy_spec.py", "tests/test_evaluate.py",
+                                 "tests/test_training.py",
+                                 "--deselect", "tests/test_training.py::test_resume_after_kill",
+                                 "--deselect", "tests/test_training.py::test_rl_zoo3_tiny_run")),
+    "agents/spec.py": Target(("tests/test_loading.py", "tests/test_policy_spec.py", "tests/test_evaluate.py")),
 }
 
 # Mutants that survive because no behaviour can tell them from the original, with the reason.
-# Keys are Mutant.key: "path:line:col:op:replacement" (line and column of the original source).
-EQUIVALENT: dict[str, str] = {}
+# Keyed by "path | the original source line, stripped | operator | replacement", so that edits
+# elsewhere in the file (which move line numbers) do not lose them.
+EQUIVALENT: dict[str, str] = {
+    "confine_env/rewards.py | s = 0.0 | NUM | 1.0":
+        "s keeps its initial value only when dd == 0, i.e. dx = dy = 0, and then px = ax + s dx = ax for any s",
+    "confine_env/rewards.py | if dd > 0.0: | CMP | >=":
+        "with dd == 0 the quotient is 0 / 0 = NaN (error_model='numpy'); numba's max(0.0, NaN) returns 0.0, so s = 0 "
+        "as in the original (test_a_leader_that_stands_still_is_measured_at_its_position checks that case)",
+    "confine_env/open_loop.py | if worst > 1.0 + 1e-12: | CMP | >=":
+        "differs only when the largest secant component is exactly 1 + 1e-12 times the bound (in floating point)",
+    "confine_env/sb3_vec_env.py | options = self._options[0] if self._options and self._options[0] else None "
+    "| BOOL | or": "the condition becomes always true, so an empty options dict is passed instead of None, "
+                   "which EpisodeBatch.reset treats the same",
+}
+
+
+def equivalent_reason(r: dict) -> str | None:
+    return EQUIVALENT.get(f"{r['path']} | {r['source']} | {r['op']} | {r['new']}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -348,9 +369,9 @@ def summarize(results: list[dict]) -> str:
     total = [0, 0, 0, 0]
     for path in sorted({r["path"] for r in results}):
         rows = [r for r in results if r["path"] == path]
-        eq = sum(r["key"] in EQUIVALENT for r in rows)
+        eq = sum(r["status"] == "survived" and equivalent_reason(r) is not None for r in rows)
         killed = sum(r["status"].startswith("killed") for r in rows)
-        survived = sum(r["status"] == "survived" and r["key"] not in EQUIVALENT for r in rows)
+        survived = sum(r["status"] == "survived" and equivalent_reason(r) is None for r in rows)
         score = killed / max(1, len(rows) - eq)
         lines.append(f"| {path} | {len(rows)} | {killed} | {survived} | {eq} | {score:.1%} |")
         for i, v in enumerate((len(rows), killed, survived, eq)):
@@ -361,7 +382,8 @@ def summarize(results: list[dict]) -> str:
     if surv:
         lines += ["", "Surviving mutants:", ""]
         for r in surv:
-            tag = f" (equivalent: {EQUIVALENT[r['key']]})" if r["key"] in EQUIVALENT else ""
+            reason = equivalent_reason(r)
+            tag = f" (equivalent: {reason})" if reason else " (not equivalent: needs a test)"
             lines.append(f"- `{r['key']}`: `{r['old']}` -> `{r['new']}` in `{r['source']}`{tag}")
     return "\n".join(lines)
 
@@ -379,6 +401,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--survivors", action="store_true",
                    help="run again only the mutants that survived last time (after adding tests)")
     p.add_argument("--limit", type=int, default=None, help="at most this many mutants per module (a smoke run)")
+    p.add_argument("--summary", action="store_true", help="print the summary of the recorded results and exit")
     args = p.parse_args(argv)
     chosen = [t for t in TARGETS if args.module is None
               or any(m in (t, Path(t).stem, Path(t).name) for m in args.module)]
@@ -389,6 +412,14 @@ def main(argv: list[str] | None = None) -> int:
     results_file = work / "results.jsonl"
     if args.fresh and results_file.exists():
         results_file.unlink()
+    if args.summary:
+        latest = {}
+        for line in results_file.read_text().splitlines():
+            r = json.loads(line)
+            if r["path"] in chosen:
+                latest[r["key"]] = r
+        print(summarize(list(latest.values())))
+        return 0
     repos = [work / f"repo-{i}" for i in range(max(1, args.jobs))]
     if not args.list:
         copy_repo(repos[0])  # a snapshot: the mutants are made from it, so later edits of the work tree do not matter

@@ -1,0 +1,32 @@
+"""agents/loading.py: the simple leaders' actions, for one observation and for a batch."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.loading import RandomLeader, ZeroLeader, load_policy
+
+
+def test_zero_leader_gives_one_action_per_observation():
+    z = ZeroLeader()
+    action, state = z.predict(np.ones(18, np.float32), state="s")
+    assert action.shape == (2,) and not action.any() and state == "s"
+    assert z.predict(np.ones((3, 4, 18)))[0].shape == (3, 4, 2)
+
+
+def test_random_leader_is_its_seeded_generator_uniform_in_the_box():
+    a = RandomLeader(seed=5)
+    one, _ = a.predict(np.zeros(18))
+    batch, _ = a.predict(np.zeros((500, 18)))
+    want = np.random.default_rng(5)
+    np.testing.assert_array_equal(one, want.uniform(-1.0, 1.0, (2,)))
+    np.testing.assert_array_equal(batch, want.uniform(-1.0, 1.0, (500, 2)))
+    assert batch.min() < -0.95 and batch.max() > 0.95  # the whole box, both signs
+    np.testing.assert_array_equal(load_policy("random:5", None).predict(np.zeros(18))[0], one)
+
+
+def test_open_loop_spec_accepts_omega_zero_and_fractions():
+    from agents.spec import parse_policy_spec
+
+    assert parse_policy_spec("open_loop:cw:0").omega == 0.0
+    assert parse_policy_spec("open_loop:ccw:0.5").omega == 0.5
