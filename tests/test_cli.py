@@ -7,9 +7,10 @@ import json
 
 import numpy as np
 import pytest
-import yaml
 
-from baselines.cli import main
+yaml = pytest.importorskip("yaml")  # the train extra; the core-only CI stage has no yaml
+
+from baselines.cli import main  # noqa: E402
 
 
 def test_evaluate_prints_and_writes_the_library_result(tmp_path, capsys):

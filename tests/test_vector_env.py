@@ -148,6 +148,11 @@ def test_seeding_and_bad_input():
         a.step(np.full((4, 2), np.nan))
     with pytest.raises(ValueError, match="autoreset_mode"):
         ConfineVectorEnv(num_envs=2, autoreset_mode="sometimes")
+    for kwargs, name in (({"num_envs": 2.5}, "num_envs"), ({"num_envs": 0}, "num_envs"),
+                         ({"num_envs": 2, "num_threads": 1.5}, "num_threads"),
+                         ({"num_envs": 2, "num_threads": 0}, "num_threads")):
+        with pytest.raises(ValueError, match=name):
+            ConfineVectorEnv(**kwargs)
 
 
 def test_several_leaders_point_to_the_multi_leader_env():
