@@ -8,7 +8,7 @@ in a ``finally`` block, its modification time included.
 
 Usage (from the repository root, in the project's venv)::
 
-    python tools/mutation/mutate.py                          # every target module (< 60 min, 2 cores)
+    python tools/mutation/mutate.py --jobs 2                 # every target module (about 35 min, 2 quiet cores)
     python tools/mutation/mutate.py --module observations    # one module
     python tools/mutation/mutate.py --list                   # the mutants, without running them
 
