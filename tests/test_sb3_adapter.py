@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecCheckNan, VecMonitor, VecNormalize
@@ -120,11 +121,16 @@ def test_attr_and_method_forwarding():
     assert venv.env_is_wrapped(object) == [False, False]
 
 
-def test_wrappers_and_ppo_smoke_run_with_seed():
+@pytest.mark.parametrize("kw", [{}, {"n_leaders": 2, "residual": -1, "residual_scale": 0.5}],
+                         ids=["one leader", "two leaders' rows"])
+def test_wrappers_and_ppo_smoke_run_with_seed(kw):
+    """A seeded PPO run reproduces bit for bit, on the single-leader rows and on the batched
+    multi-leader rows (one row per episode and leader)."""
     torch.set_num_threads(1)
 
     def run():
-        venv = VecCheckNan(VecNormalize(VecMonitor(ConfineSB3VecEnv(num_envs=16, horizon=1.0))), raise_exception=True)
+        venv = VecCheckNan(VecNormalize(VecMonitor(ConfineSB3VecEnv(num_envs=16, horizon=1.0, **kw))),
+                           raise_exception=True)
         model = PPO("MlpPolicy", venv, n_steps=16, batch_size=128, n_epochs=2, seed=3, device="cpu")
         model.learn(512)
         return model.policy.state_dict()

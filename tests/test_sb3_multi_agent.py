@@ -71,19 +71,3 @@ def test_zero_residual_is_the_phased_open_loop(n_leaders):
                 np.testing.assert_array_equal(got, o[f"leader_{j}"])
     assert not any(running)
 
-
-def test_a_seeded_shared_policy_run_reproduces_bit_for_bit():
-    import torch
-    from stable_baselines3 import PPO
-
-    torch.set_num_threads(1)
-
-    def run():
-        venv = ConfineSB3VecEnv(num_envs=4, n_leaders=2, residual=-1, residual_scale=0.5, horizon=1.0)
-        model = PPO("MlpPolicy", venv, n_steps=32, batch_size=128, n_epochs=2, seed=3, device="cpu")
-        model.learn(512)
-        return model.policy.state_dict()
-
-    a, b = run(), run()
-    for key in a:
-        assert torch.equal(a[key], b[key]), key
