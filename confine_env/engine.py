@@ -373,7 +373,7 @@ class BatchEngine:
             "confined": scalar(self.confined),
             "cost": scalar(self.cost),
             "leader_distance": scalar(self.leader_distance),
-            "termination_reason": scalar(self.reason.astype(np.int64)),
+            "termination_reason": self.reason.astype(np.int64) if lane is None else int(self.reason[lane]),
             "substeps": scalar(self.substeps),
         }
 
