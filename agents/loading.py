@@ -37,6 +37,8 @@ def policy_env_kwargs(spec: str | PolicySpec) -> dict:
     spec = parse_policy_spec(spec)
     if spec.base is not None:
         return policy_env_kwargs(spec.base)
+    if spec.kind == "plan":  # plan:none
+        return {}
     if spec.kind == "open_loop" and spec.omega is not None:
         return {"omega": spec.omega}
     if spec.kind == "model":
@@ -46,14 +48,22 @@ def policy_env_kwargs(spec: str | PolicySpec) -> dict:
     return {}
 
 
-def load_policy(spec: str | PolicySpec, scenario: Scenario):
+def load_policy(spec: str | PolicySpec, scenario: Scenario, planner: dict | None = None):
     """The policy a spec names (:mod:`agents.spec`), built for ``scenario``: with several
-    leaders, ``open_loop`` is the phased open-loop leaders.
+    leaders, ``open_loop`` is the phased open-loop leaders. ``planner`` holds
+    :class:`agents.planning.PlannerOptions` fields for a ``plan:`` spec.
 
     Raises:
         ValueError: a bad spec (naming it and the accepted forms), or a kind this function cannot build.
     """
     spec = parse_policy_spec(spec)
+    if spec.kind == "plan":
+        from agents.planning import PlanningLeader
+
+        return PlanningLeader(None if spec.base is None else load_policy(spec.base, scenario), scenario,
+                              **(planner or {}))
+    if planner:
+        raise ValueError(f"planner options {sorted(planner)} given, but policy spec {spec.text!r} does not plan")
     if spec.kind == "open_loop":
         direction = -1 if spec.direction is None else spec.direction
         if scenario.n_leaders > 1:

@@ -11,11 +11,14 @@ spec                      policy
 ``zero``                  a leader that stands still
 ``random``                uniform random actions, seed 0; ``random:SEED`` another seed
 ``PATH``                  a saved SB3 model (``.zip``, PPO or SAC)
+``plan:BASE``             the planning leader (:mod:`agents.planning`) correcting BASE,
+                          any spec above: ``plan:open_loop``, ``plan:MODEL.zip``
+``plan:none``             the planning leader with no base policy (random shooting)
 ========================  ==========================================================
 
-Wrapping kinds (``KIND:BASE``, for example a planner around another policy) take any spec as
-their base: register a name in :data:`WRAPPING_KINDS` and ``KIND:open_loop:cw`` parses to
-``PolicySpec(kind=KIND, base=parse_policy_spec("open_loop:cw"))``.
+Wrapping kinds (``KIND:BASE``, the planner around another policy) take any spec as their base:
+a name in :data:`WRAPPING_KINDS` makes ``KIND:open_loop:cw`` parse to
+``PolicySpec(kind=KIND, base=parse_policy_spec("open_loop:cw"))``; ``KIND:none`` has no base.
 """
 
 from __future__ import annotations
@@ -28,8 +31,8 @@ __all__ = ["PolicySpec", "parse_policy_spec", "ACCEPTED_FORMS", "WRAPPING_KINDS"
 
 DIRECTIONS = {"cw": -1, "ccw": 1}
 ACCEPTED_FORMS = ("open_loop", "open_loop:cw", "open_loop:ccw", "open_loop:cw:OMEGA", "open_loop:ccw:OMEGA",
-                  "zero", "random", "random:SEED", "PATH to an SB3 model (.zip)")
-WRAPPING_KINDS: set[str] = set()  # kinds written KIND:BASE; later issues add theirs here
+                  "zero", "random", "random:SEED", "PATH to an SB3 model (.zip)", "plan:BASE", "plan:none")
+WRAPPING_KINDS: set[str] = {"plan"}  # kinds written KIND:BASE
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,8 @@ class PolicySpec:
     @property
     def label(self) -> str:
         """The name tables print: the spec, or a model's file name."""
+        if self.kind in WRAPPING_KINDS:
+            return f"{self.kind}:{'none' if self.base is None else self.base.label}"
         return os.path.basename(self.path) if self.kind == "model" else self.text
 
     def with_defaults(self, direction: int | None = None, omega: float | None = None) -> PolicySpec:
@@ -116,7 +121,7 @@ def parse_policy_spec(text: str | PolicySpec) -> PolicySpec:
     if head in WRAPPING_KINDS:
         if not rest:
             raise _error(text, f"{head} wraps another policy: {head}:BASE")
-        return PolicySpec(head, text, base=parse_policy_spec(rest))
+        return PolicySpec(head, text, base=None if rest == "none" else parse_policy_spec(rest))
     if head in _KINDS:
         return _KINDS[head](text, rest.split(":") if rest else [])
     # keywords first, so that a file named "zero" does not shadow the keyword

@@ -49,10 +49,20 @@ def _cmd_roa(args: argparse.Namespace) -> int:
         overrides.update(graph=named_graph(args.graph, n), consensus_position_gain=args.consensus_gains[0],
                          consensus_velocity_gain=args.consensus_gains[1])
     scenario = make_scenario(args.scenario, **overrides)
-    policy = load_policy(spec, scenario)
+    from agents.planning import parse_planner_options
+
+    planner = parse_planner_options(args.planner)
+    policy = load_policy(spec, scenario, planner)  # checks the spec and options before any task starts
     radii = args.radius or [0.125]
-    results = sweep(scenario, policy, radii, samples=args.samples, seed=args.seed, progress=not args.no_progress,
-                    num_threads=args.threads)
+    if args.ray:
+        from baselines.ray_sweep import distributed_roa
+
+        results = distributed_roa(args.scenario, overrides, args.policy, radii, args.samples, args.seed, args.ray,
+                                  planner, args.ray_address, progress=not args.no_progress,
+                                  defaults={"direction": args.direction, "omega": args.omega})
+    else:
+        results = sweep(scenario, policy, radii, samples=args.samples, seed=args.seed, progress=not args.no_progress,
+                        num_threads=args.threads)
     r_half = r50(radii, [r.fraction for r in results]) if len(radii) > 1 else None
     for res in results:
         row = {"radius": res.radius, "samples": res.samples, "fraction": res.fraction,
@@ -114,11 +124,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="consensus coupling among followers (the paper's Remark)")
     a.add_argument("--consensus-gains", type=float, nargs=2, default=[1.0, 1.0], metavar=("POSITION", "VELOCITY"))
     a.add_argument("--policy", default="open_loop",
-                   help="open_loop[:cw|ccw[:OMEGA]] | zero | random[:SEED] | PATH to an SB3 model")
+                   help="open_loop[:cw|ccw[:OMEGA]] | zero | random[:SEED] | PATH to an SB3 model | plan:BASE")
+    a.add_argument("--planner", action="append", metavar="KEY=VALUE",
+                   help="a plan: policy's option (agents.planning.PlannerOptions), repeatable: --planner horizon=6")
     a.add_argument("--json", action="store_true", help="one JSON object per radius")
     a.add_argument("--plot", default=None, help="write the fraction-vs-radius plot to this PNG")
     a.add_argument("--no-progress", action="store_true")
     a.add_argument("--threads", type=int, default=1, help="integrate on this many threads (opt-in)")
+    a.add_argument("--ray", type=int, default=0, metavar="CHUNKS",
+                   help="split each radius's draws into CHUNKS Ray tasks (the distributed extra; for plan: policies)")
+    a.add_argument("--ray-address", default=None, help="Ray cluster address (default: RAY_ADDRESS or local)")
     a.set_defaults(func=_cmd_roa)
 
     sub.add_parser("train", help="train a leader with SB3 (confine train --help)", add_help=False)

@@ -7,7 +7,9 @@ Policies are given as specs (the grammar of :mod:`agents.spec`):
 * ``zero`` (standing still), ``random`` or ``random:SEED`` (uniform actions);
 * a path to a saved SB3 model; the env options it was trained with are read from the
   ``config.yml`` of its run folder (residual mode, for instance), while the horizon and the
-  initial ball are the evaluation's.
+  initial ball are the evaluation's;
+* ``plan:BASE``, the planning leader around any of these (``--planner KEY=VALUE`` sets its
+  options); a progress bar counts the finished episodes.
 
 Every policy plays the same episodes (env seeds ``seed .. seed + episodes - 1``) over the full
 horizon. Metrics per policy: R-confinement success rate over the whole horizon (the
@@ -51,13 +53,15 @@ class Metrics:
     std_return: float
 
 
-def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: int, record: int = 0):
+def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: int, record: int = 0,
+                 planner: dict | None = None):
     """Play ``episodes`` lanes (one leader or ``n_leaders`` in ``env_kwargs``) to their first end, in
     one batch; return per-episode arrays and recorded paths. ``env_kwargs`` should include the options
-    the policy needs (:func:`agents.loading.policy_env_kwargs`)."""
+    the policy needs (:func:`agents.loading.policy_env_kwargs`); ``planner`` the options of a
+    ``plan:`` spec (:class:`agents.planning.PlannerOptions` fields)."""
     sc = make_scenario(**env_kwargs)
     batch = EpisodeBatch(sc, episodes)
-    policy = load_policy(spec, sc)
+    policy = load_policy(spec, sc, planner if spec_plans(spec) else None)
     obs, info = batch.reset(seed=seed)
     R = sc.physics.R
     live = np.ones(episodes, dtype=bool)
@@ -69,8 +73,9 @@ def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: 
     violation = np.zeros(episodes)
     paths = [[] for _ in range(record)]
     state, start = None, np.ones(episodes, dtype=bool)
+    bar = _episode_bar(episodes, spec) if hasattr(policy, "bind") else None  # planners are slow: show progress
     while live.any():
-        action, state = leader_actions(policy, obs, state, start)
+        action, state = leader_actions(policy, obs, state, start, batch.engine, live)
         start[:] = False
         out = batch.step(action)
         obs, reward, term, trunc, info = out.obs, out.reward, out.terminated, out.truncated, out.infos
@@ -87,8 +92,25 @@ def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: 
         done = live & (term | trunc)
         success[done] = info["confined"][done] & ~term[done]
         live &= ~done
+        if bar is not None:
+            bar.update(int(done.sum()))
+    if bar is not None:
+        bar.close()
     return {"success": success, "return": ret, "mean_err": err_sum / np.maximum(steps, 1), "max_err": err_max,
             "violation": violation}, paths, sc
+
+
+def _episode_bar(episodes: int, spec):
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=episodes, unit="episode", desc=parse_policy_spec(spec).label, leave=False)
+
+
+def spec_plans(spec: str | PolicySpec) -> bool:
+    """Whether a spec names a planner (which takes ``--planner`` options)."""
+    return parse_policy_spec(spec).kind == "plan"
 
 
 def _metrics(label: str, per: dict, episodes: int) -> Metrics:
@@ -101,7 +123,7 @@ def _metrics(label: str, per: dict, episodes: int) -> Metrics:
 
 def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, seed: int = 10_000,
              init_radius: float | None = None, out: str | None = "results/evaluate", gif: bool = True,
-             **overrides) -> list[Metrics]:
+             planner: dict | None = None, **overrides) -> list[Metrics]:
     """Evaluate every policy spec on the same seeds; write the table, JSON and plots to ``out``."""
     rows, recorded = [], []
     n_leaders = int(overrides.get("n_leaders", 1))
@@ -109,7 +131,7 @@ def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, see
     for text in specs:
         spec = parse_policy_spec(text)
         env_kwargs = {**base, **policy_env_kwargs(spec)}  # e.g. the residual mode a model was trained in
-        per, paths, sc = run_episodes(spec, env_kwargs, episodes, seed, record=min(3, episodes))
+        per, paths, sc = run_episodes(spec, env_kwargs, episodes, seed, record=min(3, episodes), planner=planner)
         rows.append(_metrics(spec.label if n_leaders == 1 else f"{spec.label} (M={n_leaders})", per, episodes))
         recorded.append((spec.label, paths, sc))
     if out:
@@ -220,6 +242,8 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     p.add_argument("--no-gif", action="store_true")
     p.add_argument("--n-leaders", type=int, default=1, help="evaluate on multi_leader_v1 with M leaders")
     p.add_argument("--horizon", type=float, default=None)
+    p.add_argument("--planner", action="append", metavar="KEY=VALUE",
+                   help="option of the plan: policies (agents.planning.PlannerOptions), repeatable")
     return p
 
 
@@ -229,8 +253,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.horizon is not None:
         extra["horizon"] = args.horizon
     specs = args.policies or (default_policies() if args.n_leaders == 1 else ["open_loop:cw"])
+    from agents.planning import parse_planner_options
+
     rows = evaluate(specs, args.scenario, args.episodes, args.seed, args.init_radius, args.out,
-                    gif=not args.no_gif, **extra)
+                    gif=not args.no_gif, planner=parse_planner_options(args.planner), **extra)
     print(format_table(rows))
     print(f"\n{args.episodes} episodes per policy, env seeds {args.seed}..{args.seed + args.episodes - 1}; "
           f"results in {args.out}/")

@@ -36,6 +36,56 @@ def roa_row(params: dict) -> dict:
             "fraction": res.fraction, "ci_low": res.ci_low, "ci_high": res.ci_high}
 
 
+def roa_chunk(params: dict) -> dict:
+    """Draws ``offset .. offset + samples - 1`` of one radius under a policy spec (a Ray task, or direct)."""
+    from agents.loading import load_policy
+    from agents.spec import parse_policy_spec
+    from confine_env.roa import confinement_probability
+    from confine_env.scenarios import make_scenario
+
+    sc = make_scenario(params["scenario"], **params["overrides"])
+    spec = parse_policy_spec(params["policy"]).with_defaults(**params.get("defaults", {}))
+    policy = load_policy(spec, sc, params.get("planner"))
+    res = confinement_probability(sc, policy, params["radius"], params["samples"], params["seed"],
+                                  draw_offset=params["offset"])
+    return {"radius": params["radius"], "samples": res.samples, "successes": res.successes}
+
+
+def distributed_roa(scenario: str, overrides: dict, policy: str, radii: list[float], samples: int, seed: int,
+                    chunks: int, planner: dict | None = None, address: str | None = None, progress: bool = True,
+                    defaults: dict | None = None):
+    """``confine roa --ray CHUNKS``: each radius's draws split into ``chunks`` Ray tasks (the same
+    draws as one process: :func:`confine_env.roa.confinement_probability`'s ``draw_offset``), for
+    planning leaders, whose episodes are slow and independent. ``defaults`` fills what the spec
+    leaves open (``PolicySpec.with_defaults``). Returns one ``RoaResult`` per radius."""
+    import ray
+
+    from confine_env.roa import RoaResult, wilson_interval
+
+    ray.init(address=address or os.environ.get("RAY_ADDRESS"), ignore_reinit_error=True,
+             include_dashboard=False, log_to_driver=False)
+    task = ray.remote(num_cpus=1)(roa_chunk)
+    bounds = [round(samples * c / chunks) for c in range(chunks + 1)]
+    pending = [task.remote({"scenario": scenario, "overrides": overrides, "policy": policy, "planner": planner,
+                            "defaults": defaults or {}, "radius": r, "seed": seed, "offset": lo, "samples": hi - lo})
+               for r in radii for lo, hi in zip(bounds, bounds[1:]) if hi > lo]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(radii) * samples, unit="episode", desc="roa (ray)", leave=False)
+    wins = {r: 0 for r in radii}
+    while pending:
+        finished, pending = ray.wait(pending, num_returns=1)
+        row = ray.get(finished[0])
+        wins[row["radius"]] += row["successes"]
+        if bar is not None:
+            bar.update(row["samples"])
+    if bar is not None:
+        bar.close()
+    return [RoaResult(float(r), samples, wins[r], wins[r] / samples, *wilson_interval(wins[r], samples)) for r in radii]
+
+
 def sweep(grid: list[dict], out: str, address: str | None = None, resume: bool = False) -> list[dict]:
     """Run ``grid`` as Ray tasks and append each finished row to ``out`` (CSV)."""
     import ray

@@ -49,14 +49,19 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     return max(0.0, center - half), min(1.0, center + half)
 
 
-def leader_actions(policy, obs: np.ndarray, state, episode_start: np.ndarray) -> tuple[np.ndarray, object]:
+def leader_actions(policy, obs: np.ndarray, state, episode_start: np.ndarray, engine: BatchEngine | None = None,
+                   active: np.ndarray | None = None) -> tuple[np.ndarray, object]:
     """Every leader's action ``(B, M, 2)`` from the agents' observations ``obs (B, M, D)``.
 
-    A policy with ``acts_for_all_leaders = True`` (the phased open-loop leaders) sees leader 0's
-    observation of each lane and returns all M actions; any other policy (an SB3 model, a shared
-    policy) acts for each leader on its own observation, one row per (lane, leader).
+    A policy with ``acts_for_all_leaders = True`` (the phased open-loop leaders, a planner) sees
+    leader 0's observation of each lane and returns all M actions; any other policy (an SB3 model,
+    a shared policy) acts for each leader on its own observation, one row per (lane, leader). A
+    policy that plans in the simulator (it has ``bind``) is first bound to ``engine``, the engine
+    whose state ``obs`` is, with ``active`` the lanes whose episodes still count.
     """
     b, m = obs.shape[0], obs.shape[1]
+    if engine is not None and hasattr(policy, "bind"):
+        policy.bind(engine, active)
     if m == 1 or getattr(policy, "acts_for_all_leaders", False):
         action, state = policy.predict(obs[:, 0], state=state, episode_start=episode_start, deterministic=True)
     else:
@@ -67,29 +72,35 @@ def leader_actions(policy, obs: np.ndarray, state, episode_start: np.ndarray) ->
 
 def confinement_probability(scenario: Scenario, policy, radius: float, samples: int = 1000, seed: int = 0,
                             batch_size: int = 4096, on_step: Callable[[int], None] | None = None,
-                            num_threads: int = 1) -> RoaResult:
+                            num_threads: int = 1, on_decided: Callable[[int], None] | None = None,
+                            draw_offset: int = 0) -> RoaResult:
     """Estimate P(R-confined over the horizon) for draws from the 4-ball of ``radius``.
 
     ``policy`` has SB3's ``predict(obs, state, episode_start, deterministic)``; all draws step in
     lockstep, so recurrent state (the open-loop leader's step count) stays uniform.
-    ``on_step(n)`` is called with the number of control steps done (for progress bars).
+    ``on_step(n)`` is called with the number of control steps done, ``on_decided(n)`` with the
+    number of draws newly decided (failed, or confined to the end): for progress bars.
+    ``draw_offset`` skips that many draws of the seed's stream first, so that chunks of one
+    estimate (Ray tasks, :mod:`baselines.ray_sweep`) play exactly the draws a single run would.
     """
     if samples < 1:
         raise ValueError(f"samples must be >= 1, got {samples}")
     if not (math.isfinite(radius) and radius >= 0):
         raise ValueError(f"radius must be a finite number >= 0, got {radius}")
     rng = np.random.default_rng(seed)
+    if draw_offset:
+        BatchEngine(scenario, 1).draw_initial_states([rng] * int(draw_offset), {"init_radius": radius})
     successes = 0
     for start in range(0, samples, batch_size):
         n = min(batch_size, samples - start)
         engine = BatchEngine(scenario, n, num_threads=num_threads)
         engine.reset(np.arange(n), [rng] * n, {"init_radius": radius})  # one stream, lane after lane
-        successes += _run_batch(engine, policy, on_step)
+        successes += _run_batch(engine, policy, on_step, on_decided)
     lo, hi = wilson_interval(successes, samples)
     return RoaResult(float(radius), samples, successes, successes / samples, lo, hi)
 
 
-def _run_batch(engine: BatchEngine, policy, on_step) -> int:
+def _run_batch(engine: BatchEngine, policy, on_step, on_decided=None) -> int:
     obs = engine.observe()
     state = None
     episode_start = np.ones(engine.num_envs, dtype=bool)
@@ -106,16 +117,21 @@ def _run_batch(engine: BatchEngine, policy, on_step) -> int:
             state = None if state is None else _keep_rows(state, keep, engine.n_leaders, len(alive))
             alive = alive[keep]
             episode_start = episode_start[keep]
-        action, state = leader_actions(policy, obs, state, episode_start)
+        action, state = leader_actions(policy, obs, state, episode_start, engine, alive)
         episode_start[:] = False
         res = engine.step(action)
         obs = res.obs
+        before = int(alive.sum())
         alive &= engine.confined & ~res.terminated
+        if on_decided is not None and alive.sum() < before:
+            on_decided(before - int(alive.sum()))
         if on_step is not None:
             on_step(1)
         done = k + 1
     if on_step is not None and done < steps:
         on_step(steps - done)
+    if on_decided is not None:
+        on_decided(int(alive.sum()))
     return int(alive.sum())
 
 
@@ -143,18 +159,24 @@ def sweep(scenario: Scenario, policy, radii: Sequence[float], samples: int = 100
           batch_size: int = 4096, progress: bool = False, num_threads: int = 1) -> list[RoaResult]:
     """:func:`confinement_probability` at each radius (same seed: common random numbers)."""
     bar = None
+    by_episode = hasattr(policy, "bind")  # a planner: slow steps, so count episodes
     if progress:
         try:
             from tqdm.auto import tqdm
 
-            total = len(radii) * math.ceil(samples / batch_size) * scenario.max_steps
-            bar = tqdm(total=total, unit="step", desc="roa", leave=False)
+            if by_episode:
+                bar = tqdm(total=len(radii) * samples, unit="episode", desc="roa", leave=False)
+            else:
+                total = len(radii) * math.ceil(samples / batch_size) * scenario.max_steps
+                bar = tqdm(total=total, unit="step", desc="roa", leave=False)
         except ImportError:
             bar = None
+    update = None if bar is None else bar.update
     out = []
     for radius in radii:
         out.append(confinement_probability(scenario, policy, radius, samples, seed, batch_size,
-                                           on_step=None if bar is None else bar.update, num_threads=num_threads))
+                                           on_step=None if by_episode else update, num_threads=num_threads,
+                                           on_decided=update if by_episode else None))
     if bar is not None:
         bar.close()
     return out

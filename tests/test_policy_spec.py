@@ -69,15 +69,15 @@ def test_with_defaults_fills_only_what_the_spec_leaves_open():
 
 
 def test_wrapping_kinds_parse_their_base(monkeypatch):
-    monkeypatch.setattr(spec_module, "WRAPPING_KINDS", {"plan"})
     spec = parse_policy_spec("plan:open_loop:ccw:12")
     assert spec.kind == "plan" and spec.base == parse_policy_spec("open_loop:ccw:12")
     assert spec.with_defaults(direction=-1).base.direction == 1
     assert policy_env_kwargs(spec) == {"omega": 12.0}
     with pytest.raises(ValueError, match="wraps another policy"):
         parse_policy_spec("plan")
-    with pytest.raises(ValueError, match="cannot build kind 'plan'"):
-        load_policy(spec, make_scenario("case1"))
+    monkeypatch.setattr(spec_module, "WRAPPING_KINDS", {"plan", "later"})
+    with pytest.raises(ValueError, match="cannot build kind 'later'"):
+        load_policy("later:zero", make_scenario("case1"))
 
 
 def test_load_policy_builds_each_kind():

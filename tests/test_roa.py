@@ -82,3 +82,15 @@ def test_bad_inputs():
         confinement_probability(sc, OpenLoopLeader(sc), 0.1, samples=0)
     with pytest.raises(ValueError, match="radius"):
         confinement_probability(sc, OpenLoopLeader(sc), -0.1)
+
+
+def test_chunks_with_a_draw_offset_play_the_single_run_draws():
+    from baselines.ray_sweep import roa_chunk
+
+    overrides = {"horizon": 20.0}
+    sc = make_scenario("case1", **overrides)
+    single = confinement_probability(sc, OpenLoopLeader(sc, direction=-1), 0.125, 12, 3)
+    parts = [roa_chunk({"scenario": "case1", "overrides": overrides, "policy": "open_loop", "radius": 0.125,
+                        "seed": 3, "offset": lo, "samples": 4, "defaults": {"direction": -1}}) for lo in (0, 4, 8)]
+    assert sum(p["successes"] for p in parts) == single.successes
+    assert 0 < single.successes < 12  # the draws differ in outcome, so a wrong offset would show

@@ -38,3 +38,25 @@ def test_two_task_sweep_writes_both_rows(tmp_path):
         written = list(csv.DictReader(f))
     assert sorted(int(r["n_leaders"]) for r in written) == [1, 2]
     assert sweep(grid, out, resume=True) == []  # finished rows are kept and skipped
+
+
+def test_roa_over_ray_tasks_plays_the_single_run_draws():
+    from baselines.ray_sweep import distributed_roa
+    from confine_env.roa import confinement_probability
+    from confine_env.scenarios import make_scenario
+
+    overrides = {"horizon": 20.0}
+    ray_rows = distributed_roa("case1", overrides, "open_loop", [0.125], 12, 3, chunks=3, progress=False,
+                               defaults={"direction": -1})
+    single = confinement_probability(make_scenario("case1", **overrides), _open_loop(overrides), 0.125, 12, 3)
+    assert ray_rows[0].successes == single.successes
+    planned = distributed_roa("case1", overrides, "plan:open_loop", [0.125], 4, 3, chunks=2,
+                              planner={"candidates": 4}, progress=False)
+    assert planned[0].samples == 4 and 0 <= planned[0].successes <= 4
+
+
+def _open_loop(overrides):
+    from agents.open_loop import OpenLoopLeader
+    from confine_env.scenarios import make_scenario
+
+    return OpenLoopLeader(make_scenario("case1", **overrides), direction=-1)

@@ -1,0 +1,47 @@
+"""Distillation of the planner (baselines/distill.py): a smoke run, its resume, and what it saves."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from baselines.distill import main  # noqa: E402
+
+TINY = ["--lanes-per-radius", "2", "--radii", "0.3", "0.6", "--horizon", "1.0", "--epochs", "1",
+        "--selection-samples", "4", "--planner", "candidates=4", "--planner", "horizon=0.4"]
+
+
+def _log(out):
+    with open(os.path.join(out, "log.jsonl")) as f:
+        return [json.loads(line) for line in f]
+
+
+@pytest.mark.parametrize("expert_iteration", [False, True], ids=["fixed-teacher", "expert-iteration"])
+def test_a_stopped_run_resumes_after_its_last_iteration(tmp_path, expert_iteration):
+    out, save = str(tmp_path / "run"), str(tmp_path / "student.zip")
+    flags = TINY + (["--expert-iteration"] if expert_iteration else [])
+    assert main(flags + ["--iterations", "1", "--out", out]) == 0
+    first = _log(out)
+    assert main(flags + ["--iterations", "2", "--out", out, "--save", save]) == 0
+    log = _log(out)
+    assert len(log) == 2 and log[0] == first[0]  # the finished iteration was kept, not redone
+    data = np.load(os.path.join(out, "data_1.npz"))
+    assert data["states"].shape[1] == 18 and data["labels"].shape == (len(data["states"]), 2)
+    assert np.all(np.abs(data["labels"]) <= 1.0)
+    assert log[1]["samples"] == len(data["states"]) + len(np.load(os.path.join(out, "data_0.npz"))["states"])
+    assert os.path.exists(save) and os.path.exists(str(tmp_path / "student.config.yml"))
+
+
+def test_the_saved_student_is_a_plain_sb3_model(tmp_path):
+    from stable_baselines3 import PPO
+
+    out, save = str(tmp_path / "run"), str(tmp_path / "student.zip")
+    assert main(TINY + ["--iterations", "1", "--out", out, "--save", save]) == 0
+    model = PPO.load(save, device="cpu")
+    action, _ = model.predict(np.zeros(18, np.float32), deterministic=True)
+    assert action.shape == (2,)
