@@ -1,16 +1,18 @@
 """Distil the planning leader into a plain feedforward policy, DAgger-style.
 
-``python -m baselines.distill`` (defaults: teacher ``plan:baselines/models/ppo_case1.zip``,
-student initialised from that model, the recipe of ``docs/planning.md``)
+``python -m baselines.distill --save baselines/models/ppo_distilled.zip`` (the defaults are the
+shipped recipe of ``docs/planning.md``: the student starts from ``baselines/models/ppo_case1.zip``)
 
 Each iteration plays a batch of episodes of the student's env (the teacher plays iteration 0),
 from initial balls spread over ``--radii``, and asks the teacher for its action in every state the
 student visits while the episode is still confined (DAgger: the states come from the learner, the
-labels from the expert). The student's deterministic action (the Gaussian mean, which SB3's
-``predict(..., deterministic=True)`` returns after clipping) is regressed on the aggregated
-labels with a mean squared error. After each iteration the student is scored on selection draws
-(seed ``--selection-seed``, disjoint from training and from the evaluation seed 2,000,000) and
-the best one is kept.
+labels from the expert). The teacher is the planner (with a ``constant`` perturbation) around the
+current student (expert iteration), or with ``--teacher base`` around the fixed
+``--teacher-base``. The student's deterministic action (the Gaussian mean, which SB3's
+``predict(..., deterministic=True)`` returns after clipping) is regressed on the labels of the
+last ``--window`` iterations with a mean squared error. After each iteration the student is
+scored on selection draws (seed ``--selection-seed``, disjoint from training and from the
+evaluation seed 2,000,000) and the best one is kept.
 
 Interrupt-safe: each iteration's data, student and score are written to ``--out`` before the
 next begins, and a rerun with the same ``--out`` resumes after the last finished iteration.
@@ -32,9 +34,8 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 TEACHER_BASE = os.path.join("baselines", "models", "ppo_case1.zip")
-# A teacher whose labels are close to a state feedback: it replans every other step and holds
-# one correction over it (the default pulse, +u then -u, averages out under regression).
-TEACHER_OPTIONS = ["noise=constant", "noise_scale=1.0", "period=2"]
+# The planner's defaults but for the family: a pulse (+u then -u) averages out under regression.
+TEACHER_OPTIONS = ["noise=constant"]
 
 
 def collect(scenario, teacher, student, lanes_per_radius: int, radii: list[float], seed: int, iteration: int,
@@ -108,27 +109,27 @@ def select_score(scenario, model_path: str, samples: int, radius: float, seed: i
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m baselines.distill", description=__doc__.splitlines()[0])
-    p.add_argument("--teacher-base", default=TEACHER_BASE, help="the model the planner corrects (plan:MODEL)")
+    p.add_argument("--teacher", choices=["student", "base"], default="student",
+                   help="the planner corrects the current student (expert iteration) or the fixed --teacher-base")
+    p.add_argument("--teacher-base", default=TEACHER_BASE, help="the model a --teacher base planner corrects")
     p.add_argument("--student", default=TEACHER_BASE, help="initial student weights (an SB3 PPO model)")
-    p.add_argument("--iterations", type=int, default=4)
-    p.add_argument("--lanes-per-radius", type=int, default=64)
-    p.add_argument("--radii", type=float, nargs="+", default=[0.3, 0.45, 0.6, 0.75, 0.9])
+    p.add_argument("--iterations", type=int, default=20)
+    p.add_argument("--lanes-per-radius", type=int, default=128)
+    p.add_argument("--radii", type=float, nargs="+", default=[0.3, 0.4, 0.5, 0.6, 0.7, 0.8])
     p.add_argument("--horizon", type=float, default=20.0, help="episode length of the collection runs [time]")
     p.add_argument("--epochs", type=int, default=20)
-    p.add_argument("--window", type=int, default=0,
+    p.add_argument("--window", type=int, default=4,
                    help="fit on the data of the last WINDOW iterations only (0: all of them, DAgger's aggregate)")
     p.add_argument("--lr", type=float, default=3e-4)
     p.add_argument("--batch", type=int, default=4096)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--planner", action="append", metavar="KEY=VALUE", default=None,
                    help="the teacher's planner options (default: " + " ".join(TEACHER_OPTIONS) + ")")
-    p.add_argument("--expert-iteration", action="store_true",
-                   help="the teacher plans around the current student instead of --teacher-base (expert iteration)")
-    p.add_argument("--correction-weight", type=float, default=5.0,
+    p.add_argument("--correction-weight", type=float, default=0.0,
                    help="extra weight of the states where the teacher corrects its base policy")
     p.add_argument("--selection-seed", type=int, default=4_000_000)
-    p.add_argument("--selection-samples", type=int, default=200)
-    p.add_argument("--selection-radius", type=float, default=0.6)
+    p.add_argument("--selection-samples", type=int, default=400)
+    p.add_argument("--selection-radius", type=float, default=0.5)
     p.add_argument("--out", default="results/distill")
     p.add_argument("--save", default=None, help="copy the selected student here (a .zip)")
     args = p.parse_args(argv)
@@ -156,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     begin = time.time() - (log[-1]["elapsed_s"] if log else 0.0)
     for it in range(len(log), args.iterations):
         t0 = time.time()
-        if args.expert_iteration:  # the planner corrects the student it teaches
+        if args.teacher == "student":  # expert iteration: the planner corrects the student it teaches
             teacher = PlanningLeader(SB3Policy(model), scenario, seed=args.seed + it, **options)
         s, a, c = collect(scenario, teacher, NumpyMlpPolicy.from_sb3(model), args.lanes_per_radius, args.radii,
                           args.seed, it, use_teacher=it == 0)

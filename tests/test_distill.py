@@ -12,7 +12,7 @@ pytest.importorskip("stable_baselines3")
 
 from baselines.distill import main  # noqa: E402
 
-TINY = ["--lanes-per-radius", "2", "--radii", "0.3", "0.6", "--horizon", "1.0", "--epochs", "1",
+TINY = ["--lanes-per-radius", "2", "--radii", "0.3", "0.6", "--horizon", "1.0", "--epochs", "1", "--window", "0",
         "--selection-samples", "4", "--planner", "candidates=4", "--planner", "horizon=0.4"]
 
 
@@ -21,10 +21,10 @@ def _log(out):
         return [json.loads(line) for line in f]
 
 
-@pytest.mark.parametrize("expert_iteration", [False, True], ids=["fixed-teacher", "expert-iteration"])
-def test_a_stopped_run_resumes_after_its_last_iteration(tmp_path, expert_iteration):
+@pytest.mark.parametrize("teacher", ["base", "student"])
+def test_a_stopped_run_resumes_after_its_last_iteration(tmp_path, teacher):
     out, save = str(tmp_path / "run"), str(tmp_path / "student.zip")
-    flags = TINY + (["--expert-iteration"] if expert_iteration else [])
+    flags = TINY + ["--teacher", teacher]
     assert main(flags + ["--iterations", "1", "--out", out]) == 0
     first = _log(out)
     assert main(flags + ["--iterations", "2", "--out", out, "--save", save]) == 0

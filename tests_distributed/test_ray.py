@@ -18,12 +18,34 @@ def local_ray():
     ray.shutdown()
 
 
-def test_rllib_one_iteration_and_checkpoint(tmp_path):
-    from baselines.rllib_multi_leader import train
+def _weights(algo) -> dict:
+    import numpy as np
 
-    path = train(iterations=1, out=str(tmp_path), checkpoint_every=1, n_leaders=2, policies="shared",
-                 env_kwargs={"horizon": 1.0}, train_batch_size=200, minibatch_size=100, num_epochs=1)
+    state = algo.get_module("shared").get_state()
+    return {k: np.array(v, dtype=float) for k, v in state.items() if np.asarray(v).dtype.kind == "f"}
+
+
+@pytest.mark.filterwarnings("ignore:.*Overriding environment")  # each RLlib algorithm registers its env again
+def test_rllib_one_iteration_and_a_checkpoint_that_restores_its_weights(tmp_path):
+    import numpy as np
+
+    from baselines.rllib_multi_leader import build_config, train
+
+    kwargs = dict(n_leaders=2, policies="shared", env_kwargs={"horizon": 1.0}, train_batch_size=200,
+                  minibatch_size=100, num_epochs=1)
+    path = train(iterations=1, out=str(tmp_path / "a"), checkpoint_every=1, **kwargs)
     assert os.path.isdir(path) and os.listdir(path)
+    first, second = build_config(**kwargs).build_algo(), build_config(**kwargs).build_algo()
+    fresh = _weights(first)
+    first.restore_from_path(path)
+    second.restore_from_path(path)
+    restored = _weights(first)
+    assert restored and restored.keys() == fresh.keys()
+    assert any(not np.array_equal(restored[k], fresh[k]) for k in restored)  # one PPO update moved the weights
+    for k, v in _weights(second).items():  # and the checkpoint holds them: two restores agree
+        np.testing.assert_array_equal(v, restored[k], err_msg=k)
+    first.stop()
+    second.stop()
 
 
 def test_two_task_sweep_writes_both_rows(tmp_path):
