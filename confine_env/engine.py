@@ -165,6 +165,7 @@ class BatchEngine:
             self.robot = np.zeros((unicycle.ROBOT_STATE, n, b))
             self.robot_held = np.zeros((2, b))  # the leader position the robot last received
             self.robot_next_sample = np.zeros(b)
+        self._entry_points = {}  # call site -> compiled code for this engine's argument types (_compiled)
         self._base_actions = np.zeros((0, m, 2))
         if scenario.residual is not None:
             from confine_env.open_loop import open_loop_actions
@@ -303,23 +304,49 @@ class BatchEngine:
                          np.empty(b, dtype=bool), self.cost, self.reason, self.leader_distance, self.leader_cost)
         if self._python_target:  # evaluate it at the step's end first
             theta = (self.t + sc.dt) / sc.T
-            pre_pos, pre_vel = sc.trajectory.position(theta), sc.trajectory.derivative(theta)
+            pre_pos = np.ascontiguousarray(sc.trajectory.position(theta), dtype=np.float64)
+            pre_vel = np.ascontiguousarray(sc.trajectory.derivative(theta), dtype=np.float64)
         else:
             pre_pos = pre_vel = self.target_pos  # unused
         status = np.zeros(b, dtype=np.int8)
         threaded = self.robot is None and self.num_threads > 1
         if threaded:  # the same kernel, its lane blocks shared among threads (opt-in)
-            status, self.substeps = kernels.integrate_interval(self.fol, self.leader, vel, sc.dt, self.h,
-                                                               self.kernel_args, self._config.max_substeps,
-                                                               threads=self.num_threads)
+            status, substeps = kernels.integrate_interval(self.fol, self.leader, vel, sc.dt, self.h,
+                                                          self.kernel_args, self._config.max_substeps,
+                                                          threads=self.num_threads)
+            self.substeps[:] = substeps  # in place: the lane arrays keep their types (see _compiled)
         if self.robot is not None:
             status = self._integrate_robots(vel)
         lanes = _Lanes(self.fol, self.leader, self.leader_vel, self.t, self.steps, self.h, self.confined,
                        self.substeps, self.target_pos, self.target_vel)
-        _advance(self.robot is None and not threaded, status, lanes, vel, self._config, pre_pos, pre_vel,
-                 res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason, res.leader_distance,
-                 res.leader_cost)
+        self._advance(self.robot is None and not threaded, status, lanes, vel, self._config, pre_pos, pre_vel,
+                      res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason, res.leader_distance,
+                      res.leader_cost)
         return res
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_entry_points": {}}  # compiled entry points do not pickle; found again
+
+    def _advance(self, *args) -> None:
+        self._compiled(_advance, ("advance", args[0]), *args)
+
+    def _compiled(self, dispatcher, slot, *args):
+        """``dispatcher(*args)``, through its compiled entry point after the first call.
+
+        numba's dispatcher types every argument on every call, and for the nested named tuples
+        of the step (its configuration, the lane arrays) that costs about 8 microseconds, more
+        than the step itself for one lane. The arguments' types are fixed for an engine and a
+        call site (``slot``): its own arrays, fresh arrays of fixed dtypes, contiguous targets.
+        So after the first call, which compiles or loads the code, the engine calls the compiled
+        overload for those types directly.
+        """
+        fast = self._entry_points.get(slot)
+        if fast is not None:
+            return fast(*args)
+        out = dispatcher(*args)
+        if hasattr(dispatcher, "overloads"):  # a plain function under NUMBA_DISABLE_JIT=1
+            self._entry_points[slot] = dispatcher.overloads[tuple(numba.typeof(a) for a in args)].entry_point
+        return out
 
     def _integrate_robots(self, vel: np.ndarray) -> np.ndarray:
         """The unicycle's own integrator (the rest of the step is shared); returns the lane status."""
@@ -342,8 +369,8 @@ class BatchEngine:
     def observe(self) -> np.ndarray:
         """Every agent's observation, ``(B, M, D)`` float32 (agent 0 is the single env's)."""
         out = np.empty((self.num_envs, self.n_leaders, self.obs_size), dtype=np.float32)
-        encode_agents_into(self.fol, self.leader, self.leader_vel, self.target_pos, self.target_vel,
-                           self._config.scales, out)
+        self._compiled(encode_agents_into, "observe", self.fol, self.leader, self.leader_vel, self.target_pos,
+                       self.target_vel, self._config.scales, out)
         return out
 
     def state(self) -> np.ndarray:
