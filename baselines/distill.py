@@ -185,10 +185,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"selected iteration {best}: selection score {log[best]['selection']:.3f}")
     if args.save:
         shutil.copy(os.path.join(args.out, f"student_{best}.zip"), args.save)
-        config = os.path.splitext(args.student)[0] + ".config.yml"
-        if os.path.exists(config):
-            shutil.copy(config, os.path.splitext(args.save)[0] + ".config.yml")
+        _write_config(os.path.splitext(args.save)[0] + ".config.yml", env_kwargs, args, log[best])
     return 0
+
+
+def _write_config(path: str, env_kwargs: dict, args: argparse.Namespace, selected: dict) -> None:
+    """The saved student's ``<model>.config.yml``: the env options it acts in (read by
+    :func:`agents.sb3.model_env_kwargs`) and how it was made."""
+    import yaml
+
+    config = {"algo": "ppo", "made_by": "python -m baselines.distill", "hyperparams": {"env_kwargs": env_kwargs},
+              "distill": {k: v for k, v in vars(args).items() if k not in ("out", "save")},
+              "selected": selected}
+    with open(path, "w") as f:
+        yaml.safe_dump(config, f, sort_keys=False)
 
 
 if __name__ == "__main__":

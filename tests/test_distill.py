@@ -42,6 +42,9 @@ def test_the_saved_student_is_a_plain_sb3_model(tmp_path):
 
     out, save = str(tmp_path / "run"), str(tmp_path / "student.zip")
     assert main(TINY + ["--iterations", "1", "--out", out, "--save", save]) == 0
+    from agents.sb3 import model_env_kwargs
+
+    assert model_env_kwargs(save) == {"residual": -1, "residual_scale": 0.5}  # it acts in its teacher's env
     model = PPO.load(save, device="cpu")
     action, _ = model.predict(np.zeros(18, np.float32), deterministic=True)
     assert action.shape == (2,)
