@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="the planner corrects the current student (expert iteration) or the fixed --teacher-base")
     p.add_argument("--teacher-base", default=TEACHER_BASE, help="the model a --teacher base planner corrects")
     p.add_argument("--student", default=TEACHER_BASE, help="initial student weights (an SB3 PPO model)")
-    p.add_argument("--iterations", type=int, default=20)
+    p.add_argument("--iterations", type=int, default=44)
     p.add_argument("--lanes-per-radius", type=int, default=128)
     p.add_argument("--radii", type=float, nargs="+", default=[0.3, 0.4, 0.5, 0.6, 0.7, 0.8])
     p.add_argument("--horizon", type=float, default=20.0, help="episode length of the collection runs [time]")
