@@ -81,7 +81,8 @@ def confinement_probability(scenario: Scenario, policy, radius: float, samples: 
     ``on_step(n)`` is called with the number of control steps done, ``on_decided(n)`` with the
     number of draws newly decided (failed, or confined to the end): for progress bars.
     ``draw_offset`` skips that many draws of the seed's stream first, so that chunks of one
-    estimate (Ray tasks, :mod:`baselines.ray_sweep`) play exactly the draws a single run would.
+    estimate (Ray tasks, :mod:`baselines.ray_sweep`) play exactly the draws a single run would
+    (with a fixed ``leader_start_phase``; a random phase is drawn after a batch's followers).
     """
     if samples < 1:
         raise ValueError(f"samples must be >= 1, got {samples}")
