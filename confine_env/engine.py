@@ -319,16 +319,14 @@ class BatchEngine:
             status = self._integrate_robots(vel)
         lanes = _Lanes(self.fol, self.leader, self.leader_vel, self.t, self.steps, self.h, self.confined,
                        self.substeps, self.target_pos, self.target_vel)
-        self._advance(self.robot is None and not threaded, status, lanes, vel, self._config, pre_pos, pre_vel,
-                      res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason, res.leader_distance,
-                      res.leader_cost)
+        integrate = self.robot is None and not threaded
+        self._compiled(_advance, ("advance", integrate), integrate, status, lanes, vel, self._config, pre_pos,
+                       pre_vel, res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason,
+                       res.leader_distance, res.leader_cost)
         return res
 
     def __getstate__(self) -> dict:
         return {**self.__dict__, "_entry_points": {}}  # compiled entry points do not pickle; found again
-
-    def _advance(self, *args) -> None:
-        self._compiled(_advance, ("advance", args[0]), *args)
 
     def _compiled(self, dispatcher, slot, *args):
         """``dispatcher(*args)``, through its compiled entry point after the first call.
