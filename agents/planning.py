@@ -174,7 +174,7 @@ class PlanningLeader:
 
     # ----------------------------------------------------------------- predict
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        engine = self._checked_engine(observation)
+        engine, obs = self._checked_engine(observation)
         b, m, period = engine.num_envs, engine.n_leaders, self.options.period
         if state is None:
             position = np.full(b, period, dtype=np.int64)
@@ -196,7 +196,7 @@ class PlanningLeader:
             position[lanes] = 0
         step = np.minimum(position, period - 1)
         t0 = time.perf_counter()
-        base = self._actions(self.base, engine, engine.observe())
+        base = self._actions(self.base, engine, obs)
         self.seconds["base"] += time.perf_counter() - t0
         action = np.clip(base + plans[np.arange(b), step], -1.0, 1.0)
         new_state = np.concatenate([(position + 1)[:, None].astype(np.float64), plans.reshape(b, -1)], axis=1)
@@ -204,17 +204,19 @@ class PlanningLeader:
             action = action[:, 0]
         return (action if np.ndim(observation) == 2 else action[0]), new_state
 
-    def _checked_engine(self, observation) -> BatchEngine:
+    def _checked_engine(self, observation) -> tuple[BatchEngine, np.ndarray]:
+        """The bound engine and every agent's observation in it, ``(B, M, D)``, which ``observation`` must match."""
         engine = self.engine
         if engine is None:
             raise ValueError("PlanningLeader has no engine to plan in: build it with PlanningLeader.from_env(env, "
                              "base) or call bind(engine)")
         obs = np.asarray(observation, dtype=np.float32).reshape(-1, engine.obs_size)
-        if obs.shape[0] != engine.num_envs or not np.array_equal(obs, engine.observe()[:, 0]):
+        current = engine.observe()
+        if obs.shape[0] != engine.num_envs or not np.array_equal(obs, current[:, 0]):
             raise ValueError("PlanningLeader: the observation is not the current state of the engine it plans in "
                              f"({engine.num_envs} lanes); bind it to the env that produced the observation, "
                              "without observation wrappers (VecNormalize) in between")
-        return engine
+        return engine, current
 
     # ---------------------------------------------------------------- planning
     def _plan(self, engine: BatchEngine, lanes: np.ndarray) -> np.ndarray:
