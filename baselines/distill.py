@@ -50,7 +50,6 @@ def collect(scenario, teacher, student, lanes_per_radius: int, radii: list[float
         rng = np.random.default_rng([seed, iteration, g])
         lanes = np.arange(g * lanes_per_radius, (g + 1) * lanes_per_radius)
         engine.reset(lanes, [rng] * lanes_per_radius, {"init_radius": radius})
-    teacher.bind(engine)
     alive = engine.confined.copy()
     states, labels, corrected, state = [], [], [], None
     start = np.ones(n, dtype=bool)
