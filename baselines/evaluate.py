@@ -61,7 +61,7 @@ def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: 
     ``plan:`` spec (:class:`agents.planning.PlannerOptions` fields)."""
     sc = make_scenario(**env_kwargs)
     batch = EpisodeBatch(sc, episodes)
-    policy = load_policy(spec, sc, planner if spec_plans(spec) else None)
+    policy = load_policy(spec, sc, planner if parse_policy_spec(spec).kind == "plan" else None)
     obs, info = batch.reset(seed=seed)
     R = sc.physics.R
     live = np.ones(episodes, dtype=bool)
@@ -108,11 +108,6 @@ def _episode_bar(episodes: int, spec):
     return tqdm(total=episodes, unit="episode", desc=parse_policy_spec(spec).label, leave=False)
 
 
-def spec_plans(spec: str | PolicySpec) -> bool:
-    """Whether a spec names a planner (which takes ``--planner`` options)."""
-    return parse_policy_spec(spec).kind == "plan"
-
-
 def _metrics(label: str, per: dict, episodes: int) -> Metrics:
     wins = int(per["success"].sum())
     lo, hi = wilson_interval(wins, episodes)
@@ -126,6 +121,8 @@ def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, see
              planner: dict | None = None, **overrides) -> list[Metrics]:
     """Evaluate every policy spec on the same seeds; write the table, JSON and plots to ``out``."""
     rows, recorded = [], []
+    if planner and not any(parse_policy_spec(text).kind == "plan" for text in specs):
+        raise ValueError(f"planner options {sorted(planner)} given, but no policy spec plans: {list(specs)}")
     n_leaders = int(overrides.get("n_leaders", 1))
     base = {"scenario": scenario, **overrides, **({} if init_radius is None else {"init_radius": init_radius})}
     for text in specs:

@@ -62,3 +62,10 @@ def test_every_policy_kind_evaluates_on_both_envs(tmp_path):
     assert [r.policy for r in single] == specs
     assert [r.policy for r in multi] == [f"{s} (M=2)" for s in specs]
     assert all(np.isfinite(r.mean_return) for r in single + multi)
+
+
+def test_planner_options_without_a_planning_policy_are_an_error():
+    from baselines.evaluate import evaluate
+
+    with pytest.raises(ValueError, match="no policy spec plans"):
+        evaluate(["open_loop"], episodes=2, out=None, planner={"horizon": 6.0})
