@@ -122,7 +122,7 @@ def _run_batch(engine: BatchEngine, policy, on_step, on_decided=None) -> int:
         episode_start[:] = False
         res = engine.step(action)
         obs = res.obs
-        before = int(alive.sum())
+        before = int(alive.sum()) if on_decided is not None else 0
         alive &= engine.confined & ~res.terminated
         if on_decided is not None and alive.sum() < before:
             on_decided(before - int(alive.sum()))
