@@ -35,6 +35,7 @@ from confine_env.observations import (
     encode_state_into,
     observation_scales,
     observation_size,
+    observation_space,
     state_size,
 )
 from confine_env.params import Scenario, as_finite, check_range
@@ -124,16 +125,19 @@ def sample_followers(rngs: Sequence[np.random.Generator], n: int, radius: float,
 class BatchEngine:
     """Batched state, reset and step. Not a Gymnasium env itself: the envs wrap it."""
 
-    def __init__(self, scenario: Scenario, num_envs: int = 1, encoding: str = "plain", num_threads: int = 1):
+    def __init__(self, scenario: Scenario, num_envs: int = 1, encoding: str = "plain", num_threads: int = 1,
+                 max_followers: int | None = None):
         check_range("num_envs", num_envs, 1, None, integer=True)
         check_range("num_threads", num_threads, 1, 256, integer=True)
         self.num_threads = int(num_threads)
         self.scenario = scenario
         self.encoding = encoding
+        self.max_followers = max_followers
         self.num_envs = b = int(num_envs)
         self.n_followers = n = scenario.n_followers
         self.n_leaders = m = scenario.n_leaders
-        self.obs_size = observation_size(n, m)
+        scales = observation_scales(scenario, encoding, max_followers)
+        self.obs_size = observation_size(n, m, scales.slots)
         self.state_size = state_size(n, m)
         self.kernel_args = kernels.kernel_args(scenario.physics, n, scenario.integrator.rtol, scenario.integrator.atol)
         series = scenario.trajectory.series()
@@ -141,7 +145,7 @@ class BatchEngine:
         self._config = _StepConfig(float(scenario.dt), float(scenario.T), int(scenario.max_steps),
                                    int(scenario.integrator.max_substeps), not self._python_target,
                                    NO_SERIES if series is None else series, self.kernel_args,
-                                   rewards.reward_params(scenario), observation_scales(scenario, encoding))
+                                   rewards.reward_params(scenario), scales)
         self.fol = np.zeros((4, n, b))
         self.leader = np.zeros((2, m, b))  # (x, y) of each leader j in each lane
         self.leader_vel = np.zeros((2, m, b))
@@ -209,7 +213,7 @@ class BatchEngine:
     def take(self, lanes: np.ndarray) -> BatchEngine:
         """A new engine holding only ``lanes`` (same scenario), their states copied."""
         lanes = np.asarray(lanes, dtype=np.int64)
-        new = BatchEngine(self.scenario, max(1, len(lanes)), self.encoding, self.num_threads)
+        new = BatchEngine(self.scenario, max(1, len(lanes)), self.encoding, self.num_threads, self.max_followers)
         new.restore(self.snapshot(lanes))
         return new
 
@@ -364,6 +368,10 @@ class BatchEngine:
         return status
 
     # ------------------------------------------------------------ read-outs
+    def observation_space(self) -> spaces.Box:
+        """One agent's observation space for this engine's encoding."""
+        return observation_space(self.n_followers, self.n_leaders, self._config.scales.slots)
+
     def observe(self) -> np.ndarray:
         """Every agent's observation, ``(B, M, D)`` float32 (agent 0 is the single env's)."""
         out = np.empty((self.num_envs, self.n_leaders, self.obs_size), dtype=np.float32)

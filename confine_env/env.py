@@ -8,7 +8,6 @@ import gymnasium as gym
 import numpy as np
 
 from confine_env.engine import BatchEngine, action_space, check_action
-from confine_env.observations import observation_space
 from confine_env.rendering import RenderingMixin
 from confine_env.scenarios import make_scenario
 
@@ -47,7 +46,11 @@ class ConfineEnv(RenderingMixin, gym.Env):
     ``velocity_scale = R sqrt(A (alpha - 1)) / R^alpha``. Values beyond the bounds are clipped.
     There is no clock in the observation: the task is the same at every time.
     ``observation_encoding="sorted"`` lists followers by decreasing distance from the target
-    (invariant to follower labels).
+    (invariant to follower labels). ``observation_encoding="set"`` with ``max_followers=K``
+    (default N) gives ``Box(low, high, (6 + 5K,), float32)``: each of K slots holds a follower's
+    four entries and a presence flag (1, or 0 and all zeros for a padding slot), so one policy
+    serves every N up to K (:mod:`confine_env.observations`, and
+    :class:`agents.set_features.FollowerSetExtractor` for a permutation-invariant SB3 policy).
 
     ## Rewards
     Per step, with ``d_i`` the follower-target distances after the step:
@@ -90,7 +93,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
 
     ## Arguments
     ``gym.make("confine_env/Confine-v0", scenario="case1", render_mode=None,
-    observation_encoding="plain", **overrides)``. ``scenario`` is ``"case1"``, ``"case2"``,
+    observation_encoding="plain", max_followers=None, **overrides)``. ``scenario`` is ``"case1"``, ``"case2"``,
     ``"pheeno"`` or a :class:`~confine_env.params.Scenario`. ``overrides`` are any field of
     :class:`~confine_env.params.Physics` (``A``, ``k``, ``alpha``, ``R``, consensus gains, ``graph``:
     edges or ``"ring"``/``"complete"``), :class:`~confine_env.params.Scenario` (``n_followers``,
@@ -104,7 +107,8 @@ class ConfineEnv(RenderingMixin, gym.Env):
     ## Version History
     * v0: initial release. Package 0.2.0 keeps the dynamics, observation and reward (results are
       comparable) and changes ``info``: ``termination_reason`` became an integer code, and the keys
-      are the same on every step; unknown keywords raise ``TypeError``.
+      are the same on every step; unknown keywords raise ``TypeError``. Added since, with the
+      default observation unchanged: ``observation_encoding="set"`` and ``max_followers``.
 
     ## Example
     >>> import gymnasium as gym
@@ -124,7 +128,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
     def __init__(self, scenario="case1", render_mode: str | None = None,
-                 observation_encoding: str = "plain", **overrides: Any):
+                 observation_encoding: str = "plain", max_followers: int | None = None, **overrides: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.scenario = make_scenario(scenario, caller="ConfineEnv.__init__", **overrides)
@@ -132,9 +136,9 @@ class ConfineEnv(RenderingMixin, gym.Env):
             raise ValueError(f"n_leaders must be 1 for ConfineEnv (use confine_env.multi_leader_v1), "
                              f"got {self.scenario.n_leaders}")
         self.render_mode = render_mode
-        self.engine = BatchEngine(self.scenario, 1, observation_encoding)
+        self.engine = BatchEngine(self.scenario, 1, observation_encoding, max_followers=max_followers)
         self.action_space = action_space()
-        self.observation_space = observation_space(self.scenario.n_followers)
+        self.observation_space = self.engine.observation_space()
         self._renderer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

@@ -69,9 +69,9 @@ class EpisodeBatch:
     """B episodes of ``scenario`` with per-lane seeding and an autoreset mode."""
 
     def __init__(self, scenario: Scenario, num_envs: int, encoding: str = "plain", num_threads: int = 1,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP):
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, max_followers: int | None = None):
         self.autoreset_mode = as_autoreset_mode(autoreset_mode)
-        self.engine = BatchEngine(scenario, num_envs, encoding, num_threads)
+        self.engine = BatchEngine(scenario, num_envs, encoding, num_threads, max_followers)
         self.num_envs = self.engine.num_envs
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._ended = np.zeros(self.num_envs, dtype=bool)  # lanes whose episode ended in the last step

@@ -62,7 +62,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from confine_env.engine import BatchEngine, action_space
-from confine_env.observations import observation_space, state_space
+from confine_env.observations import state_space
 from confine_env.params import as_finite, check_range
 from confine_env.rendering import RenderingMixin
 from confine_env.scenarios import make_scenario
@@ -92,7 +92,7 @@ class MultiLeaderEnv(RenderingMixin, ParallelEnv):
         m, n = self.scenario.n_leaders, self.scenario.n_followers
         self.possible_agents = [f"leader_{j}" for j in range(m)]
         self.agents: list[str] = []
-        self._observation_space = observation_space(n, m)
+        self._observation_space = self.engine.observation_space()
         self._action_space = action_space()
         self.state_space = state_space(n, m)
         self._rng = seeding.np_random(None)[0]

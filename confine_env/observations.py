@@ -24,6 +24,19 @@ velocity, then the followers.
 There is deliberately no clock: the task is the same at every time, so a policy trained on short
 horizons transfers to long ones. ``encoding="sorted"`` lists the followers by decreasing distance
 from the target, which makes the observation invariant to follower labels.
+
+``encoding="set"`` with ``max_followers=K`` (at least N) gives every follower a slot of five
+entries, so that one observation size serves every N from 1 to K:
+
+| entries | what | bound |
+|---|---|---|
+| F + 5s, F + 1 + 5s | the follower in slot s: position minus target, / R | 10 |
+| F + 2 + 5s, F + 3 + 5s | its velocity, / velocity_scale | 10 |
+| F + 4 + 5s | 1 if slot s holds a follower, 0 if it is padding | 1 |
+
+Slots 0 .. N - 1 hold the followers in label order; slots N .. K - 1 are all zeros. A
+permutation-invariant network (:class:`agents.set_features.FollowerSetExtractor`) reads the slots
+as a set, masked by the last entry. The global ``state`` keeps its own layout (no padding).
 """
 
 from __future__ import annotations
@@ -40,6 +53,8 @@ __all__ = [
     "LEADER_VELOCITY_BOUND",
     "ObservationScales",
     "observation_size",
+    "head_size",
+    "check_encoding",
     "state_size",
     "observation_bounds",
     "state_bounds",
@@ -50,12 +65,14 @@ __all__ = [
     "encode_state_into",
 ]
 
-ENCODINGS = ("plain", "sorted")
+ENCODINGS = ("plain", "sorted", "set")
 POSITION_BOUND = 10.0  # positions / R, target and follower velocities
 LEADER_VELOCITY_BOUND = 1.0  # leader velocities / leader_max_speed: the action box
 _HEAD = 6  # own position, target velocity, own velocity
 _PER_LEADER = 4
 _PER_FOLLOWER = 4
+_PER_SLOT = 5  # set encoding: a follower's four entries and its presence flag
+PRESENCE_BOUND = 1.0
 
 
 class ObservationScales(NamedTuple):
@@ -65,18 +82,42 @@ class ObservationScales(NamedTuple):
     inv_speed: float  # 1 / leader_max_speed
     inv_velocity: float  # 1 / velocity_scale
     sort: bool  # followers by decreasing distance from the target
+    slots: int  # set encoding: follower slots (max_followers); 0 for the plain and sorted layouts
 
 
-def observation_scales(scenario, encoding: str = "plain") -> ObservationScales:
-    """The encoders' constants for ``scenario``."""
+def check_encoding(encoding: str, n_followers: int, max_followers: int | None) -> int:
+    """The set encoding's slot count (0 for the other encodings); ``ValueError`` for a bad pair."""
+    from confine_env.params import check_range
+
     if encoding not in ENCODINGS:
         raise ValueError(f"observation_encoding must be one of {ENCODINGS}, got {encoding!r}")
+    if encoding != "set":
+        if max_followers is not None:
+            raise ValueError(f"max_followers needs observation_encoding='set', got {encoding!r}")
+        return 0
+    if max_followers is None:
+        return int(n_followers)
+    check_range("max_followers", max_followers, n_followers, 10_000, integer=True)
+    return int(max_followers)
+
+
+def observation_scales(scenario, encoding: str = "plain", max_followers: int | None = None) -> ObservationScales:
+    """The encoders' constants for ``scenario``; ``max_followers`` (set encoding only, default N)
+    is the number of follower slots."""
+    slots = check_encoding(encoding, scenario.n_followers, max_followers)
     return ObservationScales(1.0 / scenario.physics.R, 1.0 / scenario.leader_max_speed,
-                             1.0 / scenario.velocity_scale, encoding == "sorted")
+                             1.0 / scenario.velocity_scale, encoding == "sorted", slots)
 
 
-def observation_size(n_followers: int, n_leaders: int = 1) -> int:
-    return _HEAD + _PER_LEADER * (n_leaders - 1) + _PER_FOLLOWER * n_followers
+def observation_size(n_followers: int, n_leaders: int = 1, slots: int = 0) -> int:
+    """Entries of one agent's observation; ``slots > 0`` is the set encoding's layout."""
+    followers = _PER_SLOT * slots if slots else _PER_FOLLOWER * n_followers
+    return _HEAD + _PER_LEADER * (n_leaders - 1) + followers
+
+
+def head_size(n_leaders: int = 1) -> int:
+    """Entries before the follower block: the agent itself, the target and the other leaders."""
+    return _HEAD + _PER_LEADER * (n_leaders - 1)
 
 
 def state_size(n_followers: int, n_leaders: int) -> int:
@@ -87,11 +128,14 @@ def _leader_bounds(n: int) -> np.ndarray:
     return np.tile([POSITION_BOUND, POSITION_BOUND, LEADER_VELOCITY_BOUND, LEADER_VELOCITY_BOUND], n)
 
 
-def observation_bounds(n_followers: int, n_leaders: int = 1) -> np.ndarray:
+def observation_bounds(n_followers: int, n_leaders: int = 1, slots: int = 0) -> np.ndarray:
     """The upper bound of every observation entry (the lower bound is its negative), float32."""
     own = [POSITION_BOUND, POSITION_BOUND, POSITION_BOUND, POSITION_BOUND,
            LEADER_VELOCITY_BOUND, LEADER_VELOCITY_BOUND]
-    parts = [own, _leader_bounds(n_leaders - 1), np.full(_PER_FOLLOWER * n_followers, POSITION_BOUND)]
+    followers = np.full(_PER_FOLLOWER * n_followers, POSITION_BOUND)
+    if slots:
+        followers = np.tile([POSITION_BOUND] * _PER_FOLLOWER + [PRESENCE_BOUND], slots)
+    parts = [own, _leader_bounds(n_leaders - 1), followers]
     return np.concatenate(parts).astype(np.float32)
 
 
@@ -102,8 +146,8 @@ def state_bounds(n_followers: int, n_leaders: int) -> np.ndarray:
     return np.concatenate(parts).astype(np.float32)
 
 
-def observation_space(n_followers: int, n_leaders: int = 1) -> spaces.Box:
-    high = observation_bounds(n_followers, n_leaders)
+def observation_space(n_followers: int, n_leaders: int = 1, slots: int = 0) -> spaces.Box:
+    high = observation_bounds(n_followers, n_leaders, slots)
     return spaces.Box(-high, high, dtype=np.float32)
 
 
@@ -145,6 +189,22 @@ def _put_followers(out, k, fol, target, b, s, order, key):
         out[o + 3] = _clip(fol[3, i, b] * s.inv_velocity, POSITION_BOUND)
 
 
+@numba.njit(inline="always")
+def _put_follower_set(out, k, fol, target, b, s):
+    N = fol.shape[1]
+    for slot in range(s.slots):
+        o = k + _PER_SLOT * slot
+        if slot < N:
+            out[o] = _clip((fol[0, slot, b] - target[0, b]) * s.inv_R, POSITION_BOUND)
+            out[o + 1] = _clip((fol[1, slot, b] - target[1, b]) * s.inv_R, POSITION_BOUND)
+            out[o + 2] = _clip(fol[2, slot, b] * s.inv_velocity, POSITION_BOUND)
+            out[o + 3] = _clip(fol[3, slot, b] * s.inv_velocity, POSITION_BOUND)
+            out[o + 4] = 1.0
+        else:
+            for c in range(_PER_SLOT):
+                out[o + c] = 0.0
+
+
 @numba.njit(cache=True, nogil=True)
 def encode_agents_into(fol, leader, leader_vel, target, target_vel, scales, out):
     """Every agent's observation: ``out[b, j]`` (float32, ``(B, M, D)``) from ``fol (4, N, B)``,
@@ -164,7 +224,10 @@ def encode_agents_into(fol, leader, leader_vel, target, target_vel, scales, out)
             row[5] = _clip(leader_vel[1, j, b] * scales.inv_speed, LEADER_VELOCITY_BOUND)
             for m in range(1, M):
                 _put_leader(row, _HEAD + _PER_LEADER * (m - 1), leader, leader_vel, target, (j + m) % M, b, scales)
-            _put_followers(row, _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales, order, key)
+            if scales.slots:
+                _put_follower_set(row, _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales)
+            else:
+                _put_followers(row, _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales, order, key)
 
 
 @numba.njit(cache=True, nogil=True)

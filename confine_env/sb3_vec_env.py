@@ -27,7 +27,6 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from confine_env.engine import action_space, check_action, reason_name
 from confine_env.episodes import EpisodeBatch
-from confine_env.observations import observation_space
 from confine_env.scenarios import make_scenario
 
 __all__ = ["ConfineSB3VecEnv"]
@@ -39,12 +38,12 @@ class ConfineSB3VecEnv(VecEnv):
     ``observation_encoding``, ``num_threads``)."""
 
     def __init__(self, num_envs: int = 1, n_leaders: int = 1, scenario="case1", observation_encoding: str = "plain",
-                 num_threads: int = 1, **overrides: Any):
+                 num_threads: int = 1, max_followers: int | None = None, **overrides: Any):
         sc = make_scenario(scenario, caller="ConfineSB3VecEnv.__init__", n_leaders=n_leaders, **overrides)
-        self.episodes = EpisodeBatch(sc, num_envs, observation_encoding, num_threads, AutoresetMode.SAME_STEP)
+        self.episodes = EpisodeBatch(sc, num_envs, observation_encoding, num_threads, AutoresetMode.SAME_STEP,
+                                     max_followers)
         self.n_episodes, self.n_leaders = self.episodes.num_envs, sc.n_leaders
-        super().__init__(self.n_episodes * self.n_leaders, observation_space(sc.n_followers, sc.n_leaders),
-                         action_space())
+        super().__init__(self.n_episodes * self.n_leaders, self.episodes.engine.observation_space(), action_space())
         self._actions: np.ndarray | None = None
 
     @property

@@ -30,7 +30,6 @@ from gymnasium.vector.utils import batch_space
 
 from confine_env.engine import action_space, check_action
 from confine_env.episodes import EpisodeBatch, as_autoreset_mode
-from confine_env.observations import observation_space
 from confine_env.scenarios import make_scenario
 
 __all__ = ["ConfineVectorEnv"]
@@ -45,7 +44,7 @@ class ConfineVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, scenario="case1", observation_encoding: str = "plain",
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
-                 num_threads: int = 1, **overrides: Any):
+                 num_threads: int = 1, max_followers: int | None = None, **overrides: Any):
         if render_mode is not None:
             raise ValueError(f"render_mode must be None for the vector env (render a ConfineEnv), got {render_mode!r}")
         mode = as_autoreset_mode(autoreset_mode)
@@ -56,12 +55,12 @@ class ConfineVectorEnv(VectorEnv):
                              "training, confine_env.sb3_vec_env.ConfineSB3VecEnv(n_leaders=M))")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.autoreset_mode = mode
-        self.episodes = EpisodeBatch(self.scenario, num_envs, observation_encoding, num_threads, mode)
+        self.episodes = EpisodeBatch(self.scenario, num_envs, observation_encoding, num_threads, mode, max_followers)
         self.engine = self.episodes.engine
         self.num_envs = self.engine.num_envs
         self.render_mode = None
         self.single_action_space = action_space()
-        self.single_observation_space = observation_space(self.scenario.n_followers)
+        self.single_observation_space = self.engine.observation_space()
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 

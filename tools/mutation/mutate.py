@@ -130,6 +130,7 @@ class Mutant:
     new: str
     start: int  # character offsets in the source
     end: int
+    compiled: bool = True  # inside a numba-compiled function (or not known to be outside one)
 
     @property
     def key(self) -> str:
@@ -200,9 +201,20 @@ def _shape_spans(tree: ast.AST, offset) -> list[tuple[int, int]]:
     return spans
 
 
+def _compiled_lines(tree: ast.AST) -> set[int]:
+    """Lines of functions with a numba decorator (``@numba.njit(...)``, ``@jit``, ...)."""
+    lines: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and \
+                any("jit" in ast.unparse(dec) for dec in node.decorator_list):
+            lines.update(range(node.lineno, node.end_lineno + 1))
+    return lines
+
+
 def mutants_of(path: str, source: str) -> list[Mutant]:
     tree = ast.parse(source)
     lines = _mutable_lines(tree)
+    compiled = _compiled_lines(tree)
     starts = [0]
     for line in source.splitlines(keepends=True):
         starts.append(starts[-1] + len(line))
@@ -268,8 +280,27 @@ def mutants_of(path: str, source: str) -> list[Mutant]:
         s, e = offset(node.lineno, node.col_offset), offset(node.end_lineno, node.end_col_offset)
         text = "(" + source[offset(inner.lineno, inner.col_offset):offset(inner.end_lineno, inner.end_col_offset)] + ")"
         out.append(Mutant(path, node.lineno, node.col_offset, "CLIP", source[s:e], text, s, e))
+    out = [dataclasses.replace(m, compiled=m.line in compiled) for m in out]
     out.sort(key=lambda m: (m.line, m.col, m.op, m.new))
     return out
+
+
+def same_size(mutated: str, original: str, line: int) -> str | None:
+    """``mutated`` padded or trimmed (trailing spaces at the end, or the end of a comment on
+    another line) to the byte size of ``original``; ``None`` if no comment is long enough."""
+    delta = len(mutated.encode()) - len(original.encode())
+    if delta <= 0:
+        return mutated + " " * -delta
+    lines = mutated.splitlines(keepends=True)
+    for tok in tokenize.generate_tokens(io.StringIO(mutated).readline):
+        row = tok.start[0]
+        if tok.type == tokenize.COMMENT and row != line and len(tok.string.encode()) == len(tok.string) \
+                and len(tok.string) > delta + 1:
+            text = lines[row - 1]
+            col = tok.end[1]
+            lines[row - 1] = text[:col - delta] + text[col:]
+            return "".join(lines)
+    return None
 
 
 # ---------------------------------------------------------------------------------- running
@@ -346,15 +377,32 @@ def run_mutant(repo: Path, base_repo: Path, m: Mutant, target: Target, base_cach
     original = path.read_text()
     stat = path.stat()
     cache = base_cache
+    mutated = m.apply(original)
+    drop = target.drop
+    if drop and not m.compiled:
+        # A mutant outside compiled code leaves every compiled function as it was. numba
+        # recognises its cache entries by the source file's modification time and size, so a
+        # mutant of the same size and time reuses them instead of recompiling the module (the
+        # bulk of a killed mutant's time). Python's own bytecode cache checks the same two
+        # values, so the module's .pyc files are removed.
+        padded = same_size(mutated, original, m.line)
+        if padded is not None:
+            mutated, drop = padded, ()
     try:
-        path.write_text(m.apply(original))
+        path.write_text(mutated)
+        if not drop:
+            os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+        for pyc in path.parent.glob(f"__pycache__/{path.stem}.*.pyc"):
+            pyc.unlink()
         if target.drop:
             cache = work / "cache"
-            _seed_cache(base_cache, base_repo, cache, repo, _compiled_hash(repo), target.drop)
+            _seed_cache(base_cache, base_repo, cache, repo, _compiled_hash(repo), drop)
         outcome, seconds, tail = run_tests(repo, target.tests, cache, timeout)
     finally:  # always restore, with the original modification time (numba's cache checks it)
         path.write_text(original)
         os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+        for pyc in path.parent.glob(f"__pycache__/{path.stem}.*.pyc"):
+            pyc.unlink()
         if cache != base_cache:
             shutil.rmtree(cache, ignore_errors=True)
     status = {"passed": "survived", "failed": "killed", "error": "killed (error)", "timeout": "killed (timeout)"}
