@@ -35,7 +35,7 @@ from agents.open_loop import OpenLoopLeader, PhasedOpenLoopLeaders
 from confine_env.engine import BatchEngine
 from confine_env.params import Scenario, check_range
 from confine_env.planning_cost import PlanCost, RolloutCost
-from confine_env.roa import leader_actions
+from confine_env.roa import leader_actions, observation_options
 
 __all__ = ["PlanningLeader", "PlannerOptions", "PERTURBATIONS", "parse_planner_options"]
 
@@ -154,6 +154,8 @@ class PlanningLeader:
         # the rollouts call the base a few hundred times per replan: a numpy copy of an SB3 MLP
         self.rollout_base = (NumpyMlpPolicy.from_sb3(base) if hasattr(base, "model") else None) or base
         self.rng = np.random.default_rng(opts.seed)
+        # the base reads its own observation (a set-encoded model): the rollouts and the real env give it that
+        self.observation_options = dict(getattr(base, "observation_options", None) or {})
         self.engine = engine
         self.active = None
         self.searches = 0  # replans that searched over the candidates (the rest were lazy)
@@ -277,7 +279,7 @@ class PlanningLeader:
     def _rollout(self, snap: dict, eps: np.ndarray) -> RolloutCost:
         """Roll out every (lane, candidate) pair of ``eps (n, K, steps, M, 2)`` from ``snap``."""
         n, k = eps.shape[0], eps.shape[1]
-        engine = BatchEngine(self.model_scenario, n * k)
+        engine = BatchEngine(self.model_scenario, n * k, **observation_options(self))
         engine.restore({name: np.repeat(value, k, axis=-1) for name, value in snap.items()})
         eps = eps.reshape(n * k, *eps.shape[2:])
         cost = RolloutCost(self.options.cost, n * k, self.horizon_steps, self.scenario.physics.R)

@@ -11,17 +11,25 @@ __all__ = ["SB3Policy", "load_sb3_policy", "model_env_kwargs"]
 
 # options that shape training episodes only; evaluation uses its own horizon and initial ball
 _TRAINING_ONLY = ("horizon", "init_radius", "keepout_penalty", "outside_penalty", "tracking_penalty",
-                  "terminate_on_violation")
+                  "terminate_on_violation", "randomization", "randomization_groups", "redraw_every")
+# options of the observation, not of the scenario: the policy carries them (``observation_options``)
+OBSERVATION_KEYS = ("observation_encoding", "max_followers")
 
 
 class SB3Policy:
-    """A saved SB3 model with optional observation normalisation, behind ``predict``."""
+    """A saved SB3 model with optional observation normalisation, behind ``predict``.
 
-    def __init__(self, model, obs_rms=None, clip_obs: float = 10.0, epsilon: float = 1e-8):
+    ``observation_options`` (``observation_encoding``, ``max_followers``) names the observation
+    the model was trained on; the evaluation tools build their envs with it.
+    """
+
+    def __init__(self, model, obs_rms=None, clip_obs: float = 10.0, epsilon: float = 1e-8,
+                 observation_options: dict | None = None):
         self.model = model
         self.obs_rms = obs_rms
         self.clip_obs = clip_obs
         self.epsilon = epsilon
+        self.observation_options = dict(observation_options or {})
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_rms is None:
@@ -57,12 +65,13 @@ def load_sb3_policy(path: str) -> SB3Policy:
         with open(stats, "rb") as f:
             vn = pickle.load(f)
         obs_rms, clip = vn.obs_rms, vn.clip_obs
-    return SB3Policy(model, obs_rms, clip)
+    observation = {k: v for k, v in _trained_env_kwargs(path).items() if k in OBSERVATION_KEYS}
+    return SB3Policy(model, obs_rms, clip, observation_options=observation)
 
 
-def model_env_kwargs(path: str) -> dict:
-    """Env options a model was trained with, less training-only ones: from ``<model>.config.yml``
-    beside it (shipped models) or the ``config.yml`` of its run folder."""
+def _trained_env_kwargs(path: str) -> dict:
+    """The env options in a model's config: ``<model>.config.yml`` beside it (shipped models) or
+    the ``config.yml`` of its run folder; ``{}`` if there is none."""
     import yaml
 
     folder = os.path.dirname(os.path.abspath(path))
@@ -71,6 +80,13 @@ def model_env_kwargs(path: str) -> dict:
                 os.path.join(os.path.dirname(folder), "config.yml")):
         if os.path.exists(cfg):
             with open(cfg) as f:
-                kwargs = yaml.safe_load(f)["hyperparams"].get("env_kwargs", {})
-            return {k: v for k, v in kwargs.items() if k not in _TRAINING_ONLY}
+                return dict(yaml.safe_load(f)["hyperparams"].get("env_kwargs", {}))
     return {}
+
+
+def model_env_kwargs(path: str) -> dict:
+    """Scenario options a model was trained with (its residual mode, for instance), less the
+    training-only ones, the observation options and a list of follower counts (mixed-N training)."""
+    return {k: v for k, v in _trained_env_kwargs(path).items()
+            if k not in _TRAINING_ONLY and k not in OBSERVATION_KEYS
+            and not (k == "n_followers" and isinstance(v, list))}

@@ -33,7 +33,7 @@ import numpy as np
 from agents.loading import load_policy, policy_env_kwargs
 from agents.spec import PolicySpec, parse_policy_spec
 from confine_env.episodes import EpisodeBatch
-from confine_env.roa import leader_actions, wilson_interval
+from confine_env.roa import leader_actions, observation_options, wilson_interval
 from confine_env.scenarios import make_scenario
 
 SHIPPED_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_case1.zip")
@@ -60,8 +60,9 @@ def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: 
     the policy needs (:func:`agents.loading.policy_env_kwargs`); ``planner`` the options of a
     ``plan:`` spec (:class:`agents.planning.PlannerOptions` fields)."""
     sc = make_scenario(**env_kwargs)
-    batch = EpisodeBatch(sc, episodes)
     policy = load_policy(spec, sc, planner if parse_policy_spec(spec).kind == "plan" else None)
+    observation = observation_options(policy)  # the observation the policy was trained on
+    batch = EpisodeBatch(sc, episodes, observation["encoding"], max_followers=observation["max_followers"])
     obs, info = batch.reset(seed=seed)
     R = sc.physics.R
     live = np.ones(episodes, dtype=bool)
@@ -228,6 +229,12 @@ def default_policies() -> list[str]:
     return specs
 
 
+def suite_policies() -> list[str]:
+    """The shipped learned leaders the generalisation suite compares by default."""
+    names = ("ppo_generalist.zip", "ppo_case1.zip")
+    return [p for p in (os.path.join(os.path.dirname(SHIPPED_MODEL), n) for n in names) if os.path.exists(p)]
+
+
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     p = parser or argparse.ArgumentParser(prog="confine evaluate", description=__doc__.splitlines()[0])
     p.add_argument("policies", nargs="*", help="policy specs (default: open_loop:cw, open_loop:ccw, shipped model)")
@@ -241,11 +248,22 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     p.add_argument("--horizon", type=float, default=None)
     p.add_argument("--planner", action="append", metavar="KEY=VALUE",
                    help="option of the plan: policies (agents.planning.PlannerOptions), repeatable")
+    p.add_argument("--suite", choices=["generalization"], default=None,
+                   help="run the held-out variants of baselines/generalization.py instead (open loop + POLICIES)")
+    p.add_argument("--variant", action="append", default=None, help="with --suite: only this variant, repeatable")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.suite:
+        from baselines.generalization import format_suite_table, run_suite
+
+        out = "results/generalization" if args.out == "results/evaluate" else args.out
+        rows = run_suite(args.policies or suite_policies(), args.episodes, args.seed, out, args.variant)
+        print(f"\n{format_suite_table(rows)}\n\n{args.episodes} episodes per variant and policy, env seeds "
+              f"{args.seed}..{args.seed + args.episodes - 1}; results in {out}/")
+        return 0
     extra = {"n_leaders": args.n_leaders} if args.n_leaders > 1 else {}
     if args.horizon is not None:
         extra["horizon"] = args.horizon

@@ -3,8 +3,10 @@
 rl-zoo3 stores them as Python source (``"dict(net_arch=[64, 64], log_std_init=-1.5)"``) and
 evaluates it; here the source is parsed with :mod:`ast` and only literals are accepted:
 ``dict(...)`` and ``{...}``, lists, tuples, numbers, strings, booleans, ``None``, and the names of
-torch modules such as ``nn.ReLU`` or ``th.nn.Tanh`` (activation functions). A mapping in the
-YAML works too; string values naming a torch module (``activation_fn: nn.ReLU``) become the class.
+torch modules such as ``nn.ReLU`` or ``th.nn.Tanh`` (activation functions), and the project's
+features extractors by name (``features_extractor_class=FollowerSetExtractor``). A mapping in the
+YAML works too; string values naming a torch module (``activation_fn: nn.ReLU``) or an extractor
+(``features_extractor_class: FollowerSetExtractor``) become the class.
 """
 
 from __future__ import annotations
@@ -17,6 +19,16 @@ __all__ = ["parse_policy_kwargs"]
 
 _TORCH_PREFIXES = ("nn", "th.nn", "torch.nn")
 _MODULE_KEYS = ("activation_fn",)  # mapping values that name a torch module
+_EXTRACTOR_KEY = "features_extractor_class"
+_EXTRACTORS = {"FollowerSetExtractor": "agents.set_features"}  # name -> module
+
+
+def _extractor(name: str, source: str):
+    if name not in _EXTRACTORS:
+        raise ValueError(f"policy_kwargs {source!r}: unknown features extractor {name!r}; known: {sorted(_EXTRACTORS)}")
+    import importlib
+
+    return getattr(importlib.import_module(_EXTRACTORS[name]), name)
 
 
 def _torch_module(dotted: str, source: str):
@@ -58,6 +70,8 @@ def _value(node: ast.AST, source: str) -> Any:
             raise ValueError(f"policy_kwargs {source!r}: dict(**...) is not accepted")
         return {kw.arg: _value(kw.value, source) for kw in node.keywords}
     dotted = _dotted(node)
+    if dotted in _EXTRACTORS:
+        return _extractor(dotted, source)
     if dotted is not None and "." in dotted:
         return _torch_module(dotted, source)
     raise ValueError(f"policy_kwargs {source!r}: {ast.unparse(node)!r} is not a literal, dict(...) or nn.NAME")
@@ -73,8 +87,12 @@ def parse_policy_kwargs(value: str | Mapping | None) -> dict | None:
     if value is None:
         return None
     if isinstance(value, Mapping):
-        return {k: _torch_module(v, str(dict(value))) if k in _MODULE_KEYS and isinstance(v, str) else v
-                for k, v in value.items()}
+        def resolved(key, v):
+            if isinstance(v, str) and key in _MODULE_KEYS:
+                return _torch_module(v, str(dict(value)))
+            return _extractor(v, str(dict(value))) if isinstance(v, str) and key == _EXTRACTOR_KEY else v
+
+        return {k: resolved(k, v) for k, v in value.items()}
     if not isinstance(value, str):
         raise ValueError(f"policy_kwargs must be a mapping or a dict(...) string, got {value!r}")
     try:

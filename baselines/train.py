@@ -37,13 +37,16 @@ _ZOO_ONLY = {"n_envs", "n_timesteps", "policy", "env_kwargs", "normalize", "env_
 
 
 def load_hyperparams(algo: str, env_id: str = ENV_ID) -> dict[str, Any]:
+    """The entry ``env_id`` of ``hyperparams/<algo>.yml``: an env id (rl-zoo3 reads those) or the
+    name of a recipe (``generalist``: ``confine train --recipe generalist``)."""
     path = os.path.join(HYPERPARAMS, f"{algo}.yml")
     if not os.path.exists(path):
         raise ValueError(f"no hyperparameters for algo {algo!r} ({path})")
     with open(path) as f:
         table = yaml.safe_load(f)
     if env_id not in table:
-        raise ValueError(f"{path} has no entry for {env_id!r}")
+        recipes = sorted(k for k in table if "/" not in k and k != "training-env")
+        raise ValueError(f"{path} has no entry for {env_id!r}; recipes: {recipes}")
     return dict(table[env_id])
 
 
@@ -62,9 +65,9 @@ def make_vec_env(env_kwargs: dict, n_envs: int, seed: int, normalize: bool | dic
     """The native SB3 VecEnv, with VecMonitor and (optionally) VecNormalize."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+    from confine_env.sb3_vec_env import make_sb3_vec_env
 
-    venv = VecMonitor(ConfineSB3VecEnv(num_envs=n_envs, **env_kwargs))
+    venv = VecMonitor(make_sb3_vec_env(n_envs, **env_kwargs))  # n_followers=[...]: several counts at once
     venv.seed(seed)
     if stats_path and os.path.exists(stats_path):
         venv = VecNormalize.load(stats_path, venv)
@@ -102,7 +105,7 @@ def _last_checkpoint(run_dir: str) -> tuple[str, int] | None:
 def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs: int | None = None,
           run_dir: str | None = None, env_kwargs: dict | None = None, resume: str | None = None,
           eval_episodes: int = 16, checkpoint_every: int = 200_000, progress: bool = True,
-          command: str | None = None, hyperparams: dict | None = None) -> str:
+          command: str | None = None, hyperparams: dict | None = None, recipe: str | None = None) -> str:
     """Train and return the run folder. See the module docstring."""
     import torch
     from stable_baselines3 import PPO, SAC
@@ -118,15 +121,15 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     else:
         if algo not in algos:
             raise ValueError(f"algo must be one of {sorted(algos)}, got {algo!r}")
-        hp = {**load_hyperparams(algo), **(hyperparams or {})}
+        hp = {**load_hyperparams(algo, recipe or ENV_ID), **(hyperparams or {})}
         hp["env_kwargs"] = {**hp.get("env_kwargs", {}), **(env_kwargs or {})}
         if timesteps is not None:
             hp["n_timesteps"] = timesteps
         if n_envs is not None:
             hp["n_envs"] = n_envs
         scenario = hp["env_kwargs"].get("scenario", "case1")
-        run_dir = run_dir or os.path.join("runs", f"{algo}_{scenario}_s{seed}")
-        config = {"algo": algo, "seed": seed, "env_id": ENV_ID, "hyperparams": hp,
+        run_dir = run_dir or os.path.join("runs", f"{algo}_{recipe or scenario}_s{seed}")
+        config = {"algo": algo, "seed": seed, "env_id": ENV_ID, "recipe": recipe, "hyperparams": hp,
                   "eval_episodes": eval_episodes, "checkpoint_every": checkpoint_every}
         os.makedirs(run_dir, exist_ok=True)
         with open(os.path.join(run_dir, "config.yml"), "w") as f:
@@ -141,6 +144,7 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     normalize = hp.pop("normalize", False)
     policy = hp.pop("policy", "MlpPolicy")
     policy_kwargs = parse_policy_kwargs(hp.pop("policy_kwargs", None))
+    eval_env_kwargs = hp.pop("eval_env_kwargs", None) or {}
     for key in _ZOO_ONLY:
         hp.pop(key, None)
     cls = algos[config["algo"]]
@@ -152,6 +156,7 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     # full horizon (the training horizon may be shorter); a keep-out violation ends the episode as
     # the Definition says, even where training only penalises it
     eval_kw = {k: v for k, v in env_kw.items() if k not in ("horizon", "terminate_on_keepout")}
+    eval_kw.update(eval_env_kwargs)  # a recipe's changes for selection (randomised: redraw after the horizon)
     eval_env = make_vec_env(eval_kw, min(n, eval_episodes), SELECTION_SEED + seed, normalize, stats, training=False)
 
     if last is not None:
@@ -203,6 +208,7 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     p = parser or argparse.ArgumentParser(prog="confine train", description=__doc__.splitlines()[0])
     p.add_argument("--algo", default="ppo", choices=["ppo", "sac"])
+    p.add_argument("--recipe", default=None, help="a named entry of hyperparams/<algo>.yml (generalist)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--timesteps", type=float, default=None, help="override n_timesteps")
     p.add_argument("--n-envs", type=int, default=None)
@@ -223,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
                         args.run_dir, _parse_kv(args.env_kwargs), args.resume, args.eval_episodes,
                         args.checkpoint_every, not args.no_progress,
                         command=shlex.join(["confine", "train", *(sys.argv[1:] if argv is None else argv)]),
-                        hyperparams=_parse_kv(args.hyperparams))
+                        hyperparams=_parse_kv(args.hyperparams), recipe=args.recipe)
     except KeyboardInterrupt:
         return 130
     print(f"run folder: {run_dir}")

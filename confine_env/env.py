@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from confine_env.engine import BatchEngine, action_space, check_action
+from confine_env.randomization import RANDOMIZED_KEYWORDS, Randomization, draw_scenario
 from confine_env.rendering import RenderingMixin
 from confine_env.scenarios import make_scenario
 
@@ -93,8 +94,9 @@ class ConfineEnv(RenderingMixin, gym.Env):
 
     ## Arguments
     ``gym.make("confine_env/Confine-v0", scenario="case1", render_mode=None,
-    observation_encoding="plain", max_followers=None, **overrides)``. ``scenario`` is ``"case1"``, ``"case2"``,
-    ``"pheeno"`` or a :class:`~confine_env.params.Scenario`. ``overrides`` are any field of
+    observation_encoding="plain", max_followers=None, randomization=None, **overrides)``.
+    ``scenario`` is ``"case1"``, ``"case2"``, ``"pheeno"`` or a :class:`~confine_env.params.Scenario`.
+    ``overrides`` are any field of
     :class:`~confine_env.params.Physics` (``A``, ``k``, ``alpha``, ``R``, consensus gains, ``graph``:
     edges or ``"ring"``/``"complete"``), :class:`~confine_env.params.Scenario` (``n_followers``,
     ``init_radius``, ``dt``, ``horizon``, ``leader_max_speed``, ``trajectory``, ...), its groups
@@ -104,11 +106,17 @@ class ConfineEnv(RenderingMixin, gym.Env):
     Their defaults are the table in :mod:`confine_env.scenarios`. An unknown keyword raises
     ``TypeError``; a value out of range raises ``ValueError`` naming the parameter and its range.
 
+    ``randomization=True`` (or a dict of :class:`~confine_env.randomization.Randomization`
+    fields) draws a new scenario at every reset from the env's generator: the target path, A, k,
+    alpha, N and the initial ball (reproducible with ``reset(seed=...)``); it needs
+    ``observation_encoding="set"``, with ``max_followers`` defaulting to the largest N drawn.
+
     ## Version History
     * v0: initial release. Package 0.2.0 keeps the dynamics, observation and reward (results are
       comparable) and changes ``info``: ``termination_reason`` became an integer code, and the keys
       are the same on every step; unknown keywords raise ``TypeError``. Added since, with the
-      default observation unchanged: ``observation_encoding="set"`` and ``max_followers``.
+      default observation unchanged: ``observation_encoding="set"``, ``max_followers`` and
+      ``randomization``.
 
     ## Example
     >>> import gymnasium as gym
@@ -128,14 +136,27 @@ class ConfineEnv(RenderingMixin, gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
     def __init__(self, scenario="case1", render_mode: str | None = None,
-                 observation_encoding: str = "plain", max_followers: int | None = None, **overrides: Any):
+                 observation_encoding: str = "plain", max_followers: int | None = None,
+                 randomization: Randomization | dict | bool | None = None, **overrides: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.randomization = Randomization.from_options(randomization)
+        if self.randomization is not None:
+            clash = sorted(set(overrides) & set(RANDOMIZED_KEYWORDS))
+            if clash:
+                raise ValueError(f"{clash} are drawn by the randomisation; set their ranges in randomization= instead")
+            if observation_encoding != "set":
+                raise ValueError(f"randomization needs observation_encoding='set' (N is drawn), "
+                                 f"got {observation_encoding!r}")
+            max_followers = max_followers or self.randomization.n_followers[1]
+            overrides.setdefault("n_followers", self.randomization.n_followers[1])  # the space's N until a draw
         self.scenario = make_scenario(scenario, caller="ConfineEnv.__init__", **overrides)
+        self._base_scenario = self.scenario
         if self.scenario.n_leaders != 1:
             raise ValueError(f"n_leaders must be 1 for ConfineEnv (use confine_env.multi_leader_v1), "
                              f"got {self.scenario.n_leaders}")
         self.render_mode = render_mode
+        self._encoding = (observation_encoding, max_followers)
         self.engine = BatchEngine(self.scenario, 1, observation_encoding, max_followers=max_followers)
         self.action_space = action_space()
         self.observation_space = self.engine.observation_space()
@@ -143,6 +164,9 @@ class ConfineEnv(RenderingMixin, gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if self.randomization is not None:  # a new scenario from the env's own generator, then the episode
+            self.scenario = draw_scenario(self._base_scenario, self.randomization, self.np_random)
+            self.engine = BatchEngine(self.scenario, 1, self._encoding[0], max_followers=self._encoding[1])
         self.engine.reset(np.zeros(1, dtype=np.int64), [self.np_random], options)
         if self._renderer is not None:
             self._renderer.clear()

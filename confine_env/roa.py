@@ -22,7 +22,8 @@ import numpy as np
 from confine_env.engine import BatchEngine
 from confine_env.params import Scenario
 
-__all__ = ["RoaResult", "wilson_interval", "leader_actions", "confinement_probability", "sweep", "r50", "plot_sweep"]
+__all__ = ["RoaResult", "wilson_interval", "leader_actions", "observation_options", "confinement_probability",
+           "sweep", "r50", "plot_sweep"]
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,14 @@ def leader_actions(policy, obs: np.ndarray, state, episode_start: np.ndarray, en
     return np.asarray(action, dtype=np.float64).reshape(b, m, 2), state
 
 
+def observation_options(policy) -> dict:
+    """The engine keywords of the observation ``policy`` reads (``encoding``, ``max_followers``),
+    from its ``observation_options`` attribute (:class:`agents.sb3.SB3Policy` sets it from the
+    model's config); the default observation for a policy without one."""
+    options = getattr(policy, "observation_options", None) or {}
+    return {"encoding": options.get("observation_encoding", "plain"), "max_followers": options.get("max_followers")}
+
+
 def confinement_probability(scenario: Scenario, policy, radius: float, samples: int = 1000, seed: int = 0,
                             batch_size: int = 4096, on_step: Callable[[int], None] | None = None,
                             num_threads: int = 1, on_decided: Callable[[int], None] | None = None,
@@ -94,7 +103,7 @@ def confinement_probability(scenario: Scenario, policy, radius: float, samples: 
     successes = 0
     for start in range(0, samples, batch_size):
         n = min(batch_size, samples - start)
-        engine = BatchEngine(scenario, n, num_threads=num_threads)
+        engine = BatchEngine(scenario, n, num_threads=num_threads, **observation_options(policy))
         engine.reset(np.arange(n), [rng] * n, {"init_radius": radius})  # one stream, lane after lane
         successes += _run_batch(engine, policy, on_step, on_decided)
     lo, hi = wilson_interval(successes, samples)

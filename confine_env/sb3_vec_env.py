@@ -29,7 +29,7 @@ from confine_env.engine import action_space, check_action, reason_name
 from confine_env.episodes import EpisodeBatch
 from confine_env.scenarios import make_scenario
 
-__all__ = ["ConfineSB3VecEnv"]
+__all__ = ["ConfineSB3VecEnv", "ConcatSB3VecEnv", "RandomizedSB3VecEnv", "make_sb3_vec_env"]
 
 
 class ConfineSB3VecEnv(VecEnv):
@@ -106,3 +106,175 @@ class ConfineSB3VecEnv(VecEnv):
 
     def get_images(self):
         return [None for _ in range(self.num_envs)]
+
+
+class ConcatSB3VecEnv(VecEnv):
+    """Several :class:`ConfineSB3VecEnv` side by side as one SB3 ``VecEnv``: the rows of the first,
+    then those of the second, and so on. Its use is training one policy on several follower
+    counts at once: with ``observation_encoding="set"`` and a common ``max_followers`` every part
+    has the same observation space (:func:`make_sb3_vec_env` builds it from a list of counts).
+
+    ``seed(s)`` seeds row i with ``s + i`` across the parts, as for a single ``ConfineSB3VecEnv``.
+    """
+
+    def __init__(self, parts: list[ConfineSB3VecEnv]):
+        if not parts:
+            raise ValueError("ConcatSB3VecEnv needs at least one part")
+        space = parts[0].observation_space
+        for part in parts[1:]:
+            if part.observation_space != space:
+                raise ValueError(f"every part needs the same observation space (observation_encoding='set' with "
+                                 f"one max_followers), got {space.shape} and {part.observation_space.shape}")
+        self.parts = parts
+        self._starts = np.cumsum([0] + [p.num_envs for p in parts])
+        super().__init__(int(self._starts[-1]), space, parts[0].action_space)
+
+    def _split(self, rows: np.ndarray) -> list[np.ndarray]:
+        return [rows[a:b] for a, b in zip(self._starts[:-1], self._starts[1:])]
+
+    def _located(self, indices) -> list[tuple[ConfineSB3VecEnv, int]]:
+        rows = self._get_indices(indices)
+        return [(self.parts[k], i - self._starts[k]) for i in rows
+                for k in [int(np.searchsorted(self._starts, i, side="right")) - 1]]
+
+    def seed(self, seed: int | None = None):
+        return [s for start, part in zip(self._starts, self.parts)
+                for s in part.seed(None if seed is None else seed + int(start))]
+
+    def set_options(self, options=None) -> None:
+        for part in self.parts:
+            part.set_options(options)
+
+    def reset(self) -> np.ndarray:
+        obs = np.concatenate([part.reset() for part in self.parts])
+        self.reset_infos = [info for part in self.parts for info in part.reset_infos]
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        for part, rows in zip(self.parts, self._split(np.asarray(actions))):
+            part.step_async(rows)
+
+    def step_wait(self):
+        results = [part.step_wait() for part in self.parts]
+        obs, rewards, dones, infos = zip(*results)
+        return np.concatenate(obs), np.concatenate(rewards), np.concatenate(dones), [i for part in infos for i in part]
+
+    def close(self) -> None:
+        for part in self.parts:
+            part.close()
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [part.get_attr(attr_name, [row])[0] for part, row in self._located(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        for part, row in self._located(indices):
+            part.set_attr(attr_name, value, [row])
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        return [part.env_method(method_name, *method_args, indices=[row], **method_kwargs)[0]
+                for part, row in self._located(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self):
+        return [None for _ in range(self.num_envs)]
+
+
+class RandomizedSB3VecEnv(ConcatSB3VecEnv):
+    """Domain randomisation for training: ``groups`` groups of lanes, each playing a scenario drawn
+    with :func:`confine_env.randomization.draw_scenario` (its own N, physics, target path and
+    initial ball). Every ``redraw_every`` steps every group gets a new scenario: the episodes then
+    running end as truncated (SB3 bootstraps them), and the lanes restart in the new scenarios.
+
+    The observation is the set encoding with ``max_followers`` slots (default the largest N the
+    ranges allow). ``seed(s)`` makes the whole sequence of scenarios and episodes reproducible.
+    Other keywords are scenario options applied before the draw (``residual``, ``horizon``,
+    ``tracking_penalty``, ...); those the draw sets are refused.
+    """
+
+    def __init__(self, num_envs: int = 16, groups: int = 8, redraw_every: int = 1500, randomization=None,
+                 scenario="case1", max_followers: int | None = None, observation_encoding: str = "set",
+                 **overrides: Any):
+        from confine_env.params import check_range
+        from confine_env.randomization import RANDOMIZED_KEYWORDS, Randomization
+
+        check_range("groups", groups, 1, num_envs, integer=True)
+        check_range("redraw_every", redraw_every, 1, None, integer=True)
+        if observation_encoding != "set":
+            raise ValueError(f"randomised training needs observation_encoding='set' (N is drawn), "
+                             f"got {observation_encoding!r}")
+        clash = sorted(set(overrides) & set(RANDOMIZED_KEYWORDS))
+        if clash:
+            raise ValueError(f"{clash} are drawn by the randomisation; set their ranges in randomization= instead")
+        self.randomization = Randomization.from_options(randomization if randomization is not None else True)
+        self.base = make_scenario(scenario, caller="RandomizedSB3VecEnv.__init__", **overrides)
+        self.max_followers = max_followers or self.randomization.n_followers[1]
+        self.redraw_every = int(redraw_every)
+        share, extra = divmod(int(num_envs), int(groups))
+        self._sizes = [share + (k < extra) for k in range(int(groups))]
+        self._rng = np.random.default_rng()
+        self._steps = 0
+        super().__init__(self._draw_parts())
+
+    def _draw_parts(self) -> list[ConfineSB3VecEnv]:
+        from confine_env.randomization import draw_scenario
+
+        parts = []
+        for size in self._sizes:
+            scenario = draw_scenario(self.base, self.randomization, self._rng)
+            part = ConfineSB3VecEnv(size, scenario=scenario, observation_encoding="set",
+                                    max_followers=self.max_followers)
+            part.seed(int(self._rng.integers(2**31)))  # its lanes' streams follow from this env's seed
+            parts.append(part)
+        return parts
+
+    def seed(self, seed: int | None = None):
+        self._rng = np.random.default_rng(seed)
+        return [seed] * self.num_envs
+
+    def reset(self) -> np.ndarray:
+        self.parts = self._draw_parts()
+        self._steps = 0
+        return super().reset()
+
+    def step_wait(self):
+        obs, rewards, dones, infos = super().step_wait()
+        self._steps += 1
+        if self._steps % self.redraw_every == 0:  # new scenarios: every running episode ends here
+            for row in np.flatnonzero(~dones):
+                infos[row] = {"terminal_observation": obs[row], "TimeLimit.truncated": True}
+            dones = np.ones_like(dones)
+            self.parts = self._draw_parts()
+            obs = np.concatenate([part.reset() for part in self.parts])
+        return obs, rewards, dones, infos
+
+
+def make_sb3_vec_env(num_envs: int = 1, n_followers: int | list[int] | None = None, **kwargs: Any) -> VecEnv:
+    """A :class:`ConfineSB3VecEnv`; with a list ``n_followers=[1, 3, 5, 10]``, a
+    :class:`ConcatSB3VecEnv` with ``num_envs`` episodes split as evenly as possible over those
+    counts (the first parts take the remainder), set-encoded with ``max_followers`` (default
+    the largest count); with ``randomization=`` (``True`` or a dict of
+    :class:`~confine_env.randomization.Randomization` fields), a :class:`RandomizedSB3VecEnv`
+    (``randomization_groups``, at most ``num_envs``, and ``redraw_every`` are its ``groups`` and
+    ``redraw_every``)."""
+    if kwargs.get("randomization") not in (None, False):
+        if n_followers is not None:
+            raise ValueError("with randomization= the follower count is drawn: set randomization={'n_followers': "
+                             "[low, high]} instead of n_followers")
+        groups = min(int(kwargs.pop("randomization_groups", 8)), int(num_envs))  # a small env: one lane per group
+        return RandomizedSB3VecEnv(num_envs, groups=groups, **kwargs)
+    if not isinstance(n_followers, (list, tuple)):
+        extra = {} if n_followers is None else {"n_followers": n_followers}
+        return ConfineSB3VecEnv(num_envs, **extra, **kwargs)
+    counts = [int(n) for n in n_followers]
+    if not counts or num_envs < len(counts):
+        raise ValueError(f"n_followers as a list needs 1 to num_envs={num_envs} counts, got {n_followers!r}")
+    kwargs.setdefault("observation_encoding", "set")
+    kwargs.setdefault("max_followers", max(counts))
+    if kwargs["observation_encoding"] != "set":
+        raise ValueError("n_followers as a list needs observation_encoding='set', "
+                         f"got {kwargs['observation_encoding']!r}")
+    share, extra = divmod(int(num_envs), len(counts))
+    return ConcatSB3VecEnv([ConfineSB3VecEnv(share + (k < extra), n_followers=n, **kwargs)
+                            for k, n in enumerate(counts)])

@@ -153,3 +153,34 @@ def test_resume_skips_a_checkpoint_cut_short_by_a_kill(tmp_path):
     good = _last_checkpoint(run)
     (ckpt / "model_999999_steps.zip").write_bytes(b"PK\x03\x04 truncated")  # a write the kill interrupted
     assert _last_checkpoint(run) == good
+
+
+def test_generalist_recipe_smoke_run_is_reproducible_and_evaluates_on_other_n(tmp_path):
+    """``confine train --recipe generalist`` in miniature: the randomised set-encoded run trains,
+    saves its encoding in config.yml, a second run with the same seed saves the same weights, and
+    the model plays a scenario with another N than any it was built on."""
+    from agents.loading import load_policy
+    from confine_env.engine import BatchEngine
+    from confine_env.scenarios import make_scenario
+
+    def run(name):
+        return train("ppo", seed=5, timesteps=768, n_envs=6, run_dir=str(tmp_path / name), eval_episodes=2,
+                     checkpoint_every=384, progress=False, recipe="generalist",
+                     hyperparams={**SMALL, "n_steps": 128}, env_kwargs={"horizon": 1.0, "randomization_groups": 3})
+
+    path = os.path.join(run("a"), "model.zip")
+    again = os.path.join(run("b"), "model.zip")
+    weights = PPO.load(path, device="cpu").policy.state_dict()
+    same = PPO.load(again, device="cpu").policy.state_dict()
+    assert all(torch.equal(weights[k], same[k]) for k in weights)
+    assert "FollowerSetExtractor" in type(PPO.load(path, device="cpu").policy.features_extractor).__name__
+    sc = make_scenario("case1", n_followers=7, residual=-1, residual_scale=0.5, horizon=0.5)
+    policy = load_policy(path, sc)
+    assert policy.observation_options == {"observation_encoding": "set", "max_followers": 10}
+    engine = BatchEngine(sc, 2, "set", max_followers=10)
+    engine.reset(np.arange(2), [np.random.default_rng(0)] * 2, {"init_radius": 0.3})
+    action = policy.predict(engine.observe()[:, 0])[0]
+    snap = engine.snapshot()
+    snap["fol"] = snap["fol"][:, ::-1].copy()  # the same followers, labelled the other way round
+    engine.restore(snap)
+    np.testing.assert_allclose(policy.predict(engine.observe()[:, 0])[0], action, atol=1e-6)

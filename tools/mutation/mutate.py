@@ -80,9 +80,10 @@ TARGETS: dict[str, Target] = {
          "tests/test_multi_leader.py"),
         drop=("rewards.", "engine.")),
     "confine_env/engine.py": Target(
-        ("tests/test_observations.py", "tests/test_observation_edges.py", "tests/test_rewards.py", "tests/test_env.py",
-         "tests/test_vector_env.py", "tests/test_properties.py", "tests/test_open_loop.py", "tests/test_roa.py",
-         "tests/test_unicycle.py", "tests/test_multi_leader.py", "tests/test_sb3_multi_agent.py",
+        ("tests/test_observations.py", "tests/test_observation_edges.py", "tests/test_snapshot.py",
+         "tests/test_rewards.py", "tests/test_env.py", "tests/test_vector_env.py", "tests/test_properties.py",
+         "tests/test_open_loop.py", "tests/test_roa.py", "tests/test_unicycle.py", "tests/test_multi_leader.py",
+         "tests/test_sb3_multi_agent.py",
          "--deselect", "tests/test_multi_leader.py::test_shared_policy_ppo_with_a_seed_is_reproducible",
          "--deselect", "tests/test_roa.py::test_cli_json"),  # training and a subprocess: slow, and covered
         drop=("engine.",)),

@@ -1,0 +1,225 @@
+"""The ``set`` observation (any N up to ``max_followers``), the deep-set extractor on it, training
+over several follower counts at once, and the evaluation tools reading a model's encoding."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import confine_env  # noqa: F401
+from confine_env.engine import BatchEngine
+from confine_env.scenarios import make_scenario
+from confine_env.vector_env import ConfineVectorEnv
+
+ENV_ID = "confine_env/Confine-v0"
+
+
+def _expected_set(followers, leader, leader_vel, target, target_vel, sc, slots):
+    """The set observation from physical quantities, written out here: own position, target and
+    own velocity, then per slot (x, y, vx, vy, present) in label order, zeros for padding."""
+    R, vmax = sc.physics.R, sc.leader_max_speed
+    vscale = R * math.sqrt(sc.physics.A * (sc.physics.alpha - 1.0)) / R**sc.physics.alpha
+    clip = np.clip
+    out = [*clip((leader - target) / R, -10, 10), *clip(target_vel / vmax, -10, 10), *clip(leader_vel / vmax, -1, 1)]
+    for s in range(slots):
+        if s < len(followers):
+            f = followers[s]
+            out += [*clip((f[:2] - target) / R, -10, 10), *clip(f[2:] / vscale, -10, 10), 1.0]
+        else:
+            out += [0.0] * 5
+    return np.array(out, dtype=np.float32)
+
+
+@pytest.mark.parametrize("name, n, slots", [("case1", 3, 3), ("case1", 2, 6), ("pheeno", 1, 4)])
+def test_set_observation_entry_by_entry(name, n, slots):
+    env = gym.make(ENV_ID, scenario=name, n_followers=n, observation_encoding="set", max_followers=slots).unwrapped
+    sc = env.scenario
+    rng = np.random.default_rng(3)
+    g = sc.trajectory.position(np.zeros(1))[:, 0]
+    followers = np.column_stack([g + sc.physics.R * rng.uniform(-0.5, 0.5, (n, 2)),
+                                 sc.velocity_scale * rng.uniform(-0.8, 0.8, (n, 2))])
+    obs, info = env.reset(seed=0, options={"followers": followers})
+    assert obs.shape == (6 + 5 * slots,) == env.observation_space.shape
+    action = np.array([0.4, -0.7])
+    obs, *_, info = env.step(action)
+    t = info["t"]
+    target_vel = (sc.trajectory.position(np.array([(t + 1e-6) / sc.T])) -
+                  sc.trajectory.position(np.array([(t - 1e-6) / sc.T])))[:, 0] / 2e-6
+    want = _expected_set(info["followers"], info["leader"], action * sc.leader_max_speed, info["target"],
+                         target_vel, sc, slots)
+    assert np.abs(want[6:]).max() > 0.05
+    np.testing.assert_allclose(obs, want, rtol=2e-6, atol=1e-6)
+    assert env.observation_space.contains(obs)
+
+
+def test_set_follower_entries_are_the_plain_ones_padded():
+    sc = make_scenario("case2", n_followers=3)
+    plain = BatchEngine(sc, 4)
+    padded = BatchEngine(sc, 4, "set", max_followers=7)
+    rngs = [np.random.default_rng(s) for s in range(4)]
+    plain.reset(np.arange(4), rngs)
+    padded.restore(plain.snapshot())
+    a = np.random.default_rng(0).uniform(-1, 1, (4, 2))
+    p, s = plain.step(a).obs[:, 0], padded.step(a).obs[:, 0]
+    np.testing.assert_array_equal(s[:, :6], p[:, :6])
+    slots = s[:, 6:].reshape(4, 7, 5)
+    np.testing.assert_array_equal(slots[:, :3, :4], p[:, 6:].reshape(4, 3, 4))
+    np.testing.assert_array_equal(slots[:, :3, 4], 1.0)
+    np.testing.assert_array_equal(slots[:, 3:], 0.0)
+    np.testing.assert_array_equal(padded.state(), plain.state())  # the global state is not padded
+
+
+def test_bad_encoding_options_name_the_parameter():
+    with pytest.raises(ValueError, match=r"max_followers must be an integer in \[3, 10000\]"):
+        gym.make(ENV_ID, observation_encoding="set", max_followers=2)
+    with pytest.raises(ValueError, match="max_followers needs observation_encoding='set'"):
+        gym.make(ENV_ID, max_followers=5)
+    with pytest.raises(ValueError, match="observation_encoding must be one of"):
+        ConfineVectorEnv(2, observation_encoding="bag")
+
+
+def test_vector_and_sb3_envs_share_the_set_layout():
+    pytest.importorskip("stable_baselines3")
+    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+
+    venv = ConfineVectorEnv(3, n_followers=2, observation_encoding="set", max_followers=4)
+    sb3 = ConfineSB3VecEnv(3, n_followers=2, observation_encoding="set", max_followers=4)
+    obs, _ = venv.reset(seed=9)
+    sb3.seed(9)
+    np.testing.assert_array_equal(sb3.reset(), obs)
+    assert venv.single_observation_space == sb3.observation_space
+    assert venv.single_observation_space.shape == (26,)
+
+
+# ------------------------------------------------------------------------- the extractor
+def _set_policy(slots: int, seed: int = 0):
+    torch = pytest.importorskip("torch")
+    from stable_baselines3 import PPO
+
+    from agents.set_features import FollowerSetExtractor
+    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+
+    torch.manual_seed(seed)
+    env = ConfineSB3VecEnv(2, n_followers=1, observation_encoding="set", max_followers=slots)
+    model = PPO("MlpPolicy", env, n_steps=8, batch_size=16, device="cpu", seed=seed,
+                policy_kwargs={"features_extractor_class": FollowerSetExtractor, "net_arch": [16]})
+    return model
+
+
+def _obs(head, followers, slots, rng=None):
+    """A set observation: ``head`` (6,), ``followers`` (n, 4) in the first slots; padding slots get
+    garbage (``rng``) with presence 0, or zeros."""
+    out = np.zeros((slots, 5), dtype=np.float32)
+    if rng is not None:
+        out[:] = rng.uniform(-5, 5, out.shape)
+    out[:, 4] = 0.0
+    out[:len(followers), :4] = followers
+    out[:len(followers), 4] = 1.0
+    return np.concatenate([head, out.ravel()]).astype(np.float32)
+
+
+def test_permuting_followers_does_not_change_the_action():
+    model = _set_policy(8)
+    rng = np.random.default_rng(1)
+    head = rng.uniform(-1, 1, 6).astype(np.float32)
+    fol = rng.uniform(-1, 1, (5, 4)).astype(np.float32)
+    base = _obs(head, fol, 8)
+    action, _ = model.predict(base, deterministic=True)
+    for _ in range(3):
+        perm = rng.permutation(8)  # present and padding slots mixed
+        shuffled = base[6:].reshape(8, 5)[perm].ravel()
+        other, _ = model.predict(np.concatenate([head, shuffled]), deterministic=True)
+        np.testing.assert_allclose(other, action, atol=1e-6)
+    changed = base.copy()
+    changed[6] += 0.5  # a real change of one follower does change it
+    assert np.abs(model.predict(changed, deterministic=True)[0] - action).max() > 1e-4
+
+
+def test_padding_changes_nothing():
+    torch = pytest.importorskip("torch")
+    big, small = _set_policy(10), _set_policy(3, seed=1)
+    small.policy.load_state_dict(big.policy.state_dict())  # the weights do not depend on the slot count
+    rng = np.random.default_rng(2)
+    head = rng.uniform(-1, 1, 6).astype(np.float32)
+    fol = rng.uniform(-1, 1, (3, 4)).astype(np.float32)
+    with torch.no_grad():
+        want = small.policy.predict(_obs(head, fol, 3), deterministic=True)[0]
+        np.testing.assert_allclose(big.predict(_obs(head, fol, 10), deterministic=True)[0], want, atol=1e-6)
+        np.testing.assert_allclose(big.predict(_obs(head, fol, 10, rng), deterministic=True)[0], want, atol=1e-6)
+
+
+def test_the_extractor_refuses_an_observation_that_is_not_set_encoded():
+    pytest.importorskip("torch")
+    from agents.set_features import FollowerSetExtractor
+
+    with pytest.raises(ValueError, match="set-encoded observation of 6 \\+ 5 K entries"):
+        FollowerSetExtractor(gym.spaces.Box(-1, 1, (18,)))
+
+
+# --------------------------------------------------------------- several counts at once
+def test_mixed_counts_rows_are_the_single_count_envs():
+    pytest.importorskip("stable_baselines3")
+    from confine_env.sb3_vec_env import ConfineSB3VecEnv, make_sb3_vec_env
+
+    mixed = make_sb3_vec_env(7, n_followers=[1, 4, 2], residual=-1)
+    assert [p.num_envs for p in mixed.parts] == [3, 2, 2] and mixed.observation_space.shape == (26,)
+    mixed.seed(100)
+    obs = mixed.reset()
+    actions = np.random.default_rng(0).uniform(-1, 1, (7, 2))
+    stepped = mixed.step(actions)
+    start = 0
+    for n, size in ((1, 3), (4, 2), (2, 2)):
+        alone = ConfineSB3VecEnv(size, n_followers=n, residual=-1, observation_encoding="set", max_followers=4)
+        alone.seed(100 + start)  # row i of the mix is seeded seed + i
+        np.testing.assert_array_equal(alone.reset(), obs[start:start + size])
+        o, r, d, _ = alone.step(actions[start:start + size])
+        np.testing.assert_array_equal(o, stepped[0][start:start + size])
+        np.testing.assert_array_equal(r, stepped[1][start:start + size])
+        start += size
+    assert mixed.get_attr("scenario", [0])[0].n_followers == 1
+    assert mixed.get_attr("scenario", [6])[0].n_followers == 2
+    with pytest.raises(ValueError, match="needs observation_encoding='set'"):
+        make_sb3_vec_env(4, n_followers=[1, 2], observation_encoding="plain")
+    with pytest.raises(ValueError, match="1 to num_envs=2 counts"):
+        make_sb3_vec_env(2, n_followers=[1, 2, 3])
+
+
+def test_a_set_model_is_evaluated_on_its_own_encoding(tmp_path):
+    """A model's config names its encoding; roa and evaluate build their envs with it (a plain
+    observation would not fit the network, so this fails if the encoding is lost)."""
+    pytest.importorskip("stable_baselines3")
+    import yaml
+
+    from agents.loading import load_policy, policy_env_kwargs
+    from baselines.evaluate import run_episodes
+    from confine_env.roa import confinement_probability
+
+    model = _set_policy(6)
+    path = tmp_path / "model.zip"
+    model.save(path)
+    kwargs = {"observation_encoding": "set", "max_followers": 6, "n_followers": [1, 6], "residual": -1}
+    (tmp_path / "config.yml").write_text(yaml.safe_dump({"hyperparams": {"env_kwargs": kwargs}}))
+    assert policy_env_kwargs(str(path)) == {"residual": -1}  # the scenario options only
+    sc = make_scenario("case1", n_followers=4, residual=-1, horizon=0.4)
+    policy = load_policy(str(path), sc)
+    assert policy.observation_options == {"observation_encoding": "set", "max_followers": 6}
+    result = confinement_probability(sc, policy, 0.3, samples=3)
+    engine = BatchEngine(sc, 3, "set", max_followers=6)  # the same draws, stepped here
+    engine.reset(np.arange(3), [np.random.default_rng(0)] * 3, {"init_radius": 0.3})
+    obs, ok = engine.observe(), np.ones(3, dtype=bool)
+    for _ in range(sc.max_steps):
+        res = engine.step(policy.predict(obs[:, 0], deterministic=True)[0])
+        obs, ok = res.obs, ok & ~res.terminated
+    assert result.successes == int((ok & engine.confined).sum())
+    per, _, _ = run_episodes(str(path), {"scenario": "case1", "n_followers": 4, "residual": -1, "horizon": 0.4}, 2, 0)
+    for b in range(2):
+        env = gym.make(ENV_ID, n_followers=4, residual=-1, horizon=0.4, observation_encoding="set", max_followers=6)
+        o, _ = env.reset(seed=b)
+        total, done = 0.0, False
+        while not done:
+            o, r, term, trunc, _ = env.step(policy.predict(o, deterministic=True)[0])
+            total, done = total + r, term or trunc
+        assert per["return"][b] == pytest.approx(total, rel=1e-12)
