@@ -37,6 +37,7 @@ from confine_env.roa import leader_actions, observation_options, wilson_interval
 from confine_env.scenarios import make_scenario
 
 SHIPPED_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_case1.zip")
+GENERALIST_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_generalist.zip")
 
 
 @dataclass
@@ -223,21 +224,20 @@ def write_gif(recorded, path: str, frames: int = 80) -> None:
 
 
 def default_policies() -> list[str]:
+    """The paper's leader in both directions, the Case 1 specialist and the generalist."""
     specs = ["open_loop:cw", "open_loop:ccw"]
-    if os.path.exists(SHIPPED_MODEL):
-        specs.append(SHIPPED_MODEL)
-    return specs
+    return specs + [p for p in (SHIPPED_MODEL, GENERALIST_MODEL) if os.path.exists(p)]
 
 
 def suite_policies() -> list[str]:
     """The shipped learned leaders the generalisation suite compares by default."""
-    names = ("ppo_generalist.zip", "ppo_case1.zip")
-    return [p for p in (os.path.join(os.path.dirname(SHIPPED_MODEL), n) for n in names) if os.path.exists(p)]
+    return [p for p in (GENERALIST_MODEL, SHIPPED_MODEL) if os.path.exists(p)]
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     p = parser or argparse.ArgumentParser(prog="confine evaluate", description=__doc__.splitlines()[0])
-    p.add_argument("policies", nargs="*", help="policy specs (default: open_loop:cw, open_loop:ccw, shipped model)")
+    p.add_argument("policies", nargs="*",
+                   help="policy specs (default: open_loop:cw, open_loop:ccw, ppo_case1, ppo_generalist)")
     p.add_argument("--scenario", default="case1")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--seed", type=int, default=10_000, help="first env seed (held out from training)")

@@ -80,6 +80,13 @@ def _fits(policy, scenario) -> bool:
     return tuple(space) == BatchEngine(scenario, 1, **observation_options(policy)).observation_space().shape
 
 
+def _label(spec: str) -> str:
+    """A spec as the table shows it: an absolute path below the working directory made relative."""
+    if os.path.isabs(spec) and not os.path.relpath(spec).startswith(".."):
+        return os.path.relpath(spec)
+    return spec
+
+
 def _run_one(variant: Variant, spec: str, episodes: int, seed: int) -> SuiteRow:
     from agents.loading import load_policy, policy_env_kwargs
     from baselines.evaluate import run_episodes
@@ -87,7 +94,7 @@ def _run_one(variant: Variant, spec: str, episodes: int, seed: int) -> SuiteRow:
     from confine_env.scenarios import make_scenario
 
     kwargs = {**policy_env_kwargs(spec), **variant.overrides}  # the variant's scenario wins
-    label = spec
+    label = _label(spec)
     if not _fits(load_policy(spec, make_scenario(**kwargs)), make_scenario(**kwargs)):
         return SuiteRow(variant.name, label, 0, None)
     per, _, _ = run_episodes(spec, kwargs, episodes, seed)
@@ -114,7 +121,7 @@ def run_suite(policies: list[str], episodes: int = 200, seed: int = 10_000, out:
     rows = []
     for v in chosen:
         for spec in [OPEN_LOOP, *policies]:
-            label = spec
+            label = _label(spec)
             row = done.get((v.name, label))
             if row is None:
                 row = _run_one(v, spec, episodes, seed)

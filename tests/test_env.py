@@ -362,3 +362,43 @@ def test_integration_failure_ends_the_episode_and_keeps_the_state():
     _, _, vterm, _, vinfo = venv.step(np.zeros((2, 2)))
     assert vterm.tolist() == [False, True] and vinfo["termination_reason"].tolist() == [0, 2]
     assert vinfo["t"][0] > 0 and vinfo["t"][1] == 0
+
+
+@pytest.mark.parametrize("n_leaders", [1, 3])
+def test_a_random_start_phase_is_drawn_after_the_followers_from_the_lane_stream(n_leaders):
+    """With ``leader_start_phase=None`` the phase is ``uniform(0, 2 pi)`` drawn from the episode's
+    generator right after the followers (N x 4 normals, then N uniforms): the seeding contract,
+    replayed here with numpy alone. Leader j then sits at phase + 2 pi j / M on the orbit."""
+    from confine_env.engine import BatchEngine
+    from confine_env.scenarios import make_scenario
+
+    sc = make_scenario("case1", leader_start_phase=None, n_leaders=n_leaders)
+    engine = BatchEngine(sc, 4)
+    engine.reset(np.arange(4), [np.random.default_rng(s) for s in range(4)])
+    for s in range(4):
+        rng = np.random.default_rng(s)
+        rng.standard_normal((3, 4))
+        rng.random(3)
+        phase = rng.uniform(0.0, 2.0 * np.pi)
+        for j in range(n_leaders):
+            angle = phase + 2.0 * np.pi * j / n_leaders
+            want = np.array([2.0, 0.0]) + sc.orbit_radius * np.array([np.cos(angle), np.sin(angle)])
+            np.testing.assert_allclose(engine.leader[:, j, s], want, rtol=0, atol=1e-12)
+
+
+def test_a_reset_clears_the_last_steps_outcome_in_every_lane():
+    """After steps that used substeps, moved the leader and ended an episode, reset lanes report
+    t = 0, no substeps, no cost, no reason and a leader velocity of zero."""
+    from confine_env.vector_env import ConfineVectorEnv
+
+    venv = ConfineVectorEnv(3, autoreset_mode="Disabled")
+    venv.reset(seed=0)
+    for _ in range(3):
+        _, _, term, trunc, info = venv.step(np.array([[1.0, 0.0], [-1.0, -1.0], [0.0, 1.0]]))
+    assert (info["substeps"] > 0).all() and np.abs(info["leader_velocity"]).max() > 0
+    _, info = venv.reset(seed=1)
+    np.testing.assert_array_equal(info["substeps"], 0)
+    np.testing.assert_array_equal(info["t"], 0.0)
+    np.testing.assert_array_equal(info["leader_velocity"], 0.0)
+    np.testing.assert_array_equal(info["termination_reason"], 0)
+    np.testing.assert_array_equal(info["cost"], 0.0)

@@ -219,3 +219,13 @@ def test_residual_with_zero_correction_is_the_phased_open_loop():
         b = resid.step({agent: np.zeros(2) for agent in resid.agents})
         for agent in a[0]:
             np.testing.assert_array_equal(a[0][agent], b[0][agent])
+
+
+def test_reset_options_place_every_leader():
+    """``options["leader"]`` of shape (M, 2) puts leader j at row j; another shape is an error."""
+    engine_env = multi_leader_v1.parallel_env(n_leaders=3)
+    where = np.array([[3.5, 0.0], [2.0, 1.6], [0.4, -0.3]])
+    engine_env.reset(seed=0, options={"leader": where})
+    np.testing.assert_array_equal(engine_env.engine.leader[:, :, 0].T, where)
+    with pytest.raises(ValueError, match=r"options\['leader'\] must have shape \(3, 2\)"):
+        engine_env.reset(seed=0, options={"leader": where[:2]})

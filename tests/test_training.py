@@ -184,3 +184,18 @@ def test_generalist_recipe_smoke_run_is_reproducible_and_evaluates_on_other_n(tm
     snap["fol"] = snap["fol"][:, ::-1].copy()  # the same followers, labelled the other way round
     engine.restore(snap)
     np.testing.assert_allclose(policy.predict(engine.observe()[:, 0])[0], action, atol=1e-6)
+
+
+def test_plain_recipe_smoke_run_has_no_open_loop_base(tmp_path):
+    """``confine train --recipe plain`` in miniature: no residual mode, so the policy's action is the
+    leader's velocity itself, and evaluation builds the env without one."""
+    import yaml
+
+    from agents.loading import policy_env_kwargs
+
+    path = train("ppo", seed=0, timesteps=512, n_envs=4, run_dir=str(tmp_path / "plain"), eval_episodes=2,
+                 checkpoint_every=256, progress=False, recipe="plain", hyperparams=SMALL, env_kwargs={"horizon": 1.0})
+    config = yaml.safe_load(open(os.path.join(path, "config.yml")))
+    assert config["recipe"] == "plain" and "residual" not in config["hyperparams"]["env_kwargs"]
+    assert config["hyperparams"]["env_kwargs"]["terminate_on_keepout"] is False
+    assert policy_env_kwargs(os.path.join(path, "model.zip")) == {}  # training-only options stay behind

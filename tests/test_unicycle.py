@@ -138,3 +138,24 @@ def test_speed_and_turn_rate_bounds_hold_and_bind(bound):
     else:
         assert max(speeds) <= 1.5 + 1e-12 and max(turns) <= 1.5 + 1e-6
         assert max(speeds) > 1.5 - 1e-9 and max(turns) > 1.5 - 1e-6  # at the bound: it binds
+
+
+def test_a_reset_robot_heads_away_from_the_leader_with_an_empty_integrator():
+    """Each robot starts facing straight away from the leader (the paper's heading reference) with
+    its PI integrator at zero and its state on the point-mass follower's."""
+    from confine_env.engine import BatchEngine
+    from confine_env.scenarios import make_scenario
+
+    sc = make_scenario("pheeno", follower_model="unicycle", n_followers=3)
+    engine = BatchEngine(sc, 2)
+    followers = np.array([[[80.0, 5.0, 1.0, 0.0], [60.0, -30.0, 0.0, 2.0], [67.0, 40.0, -1.0, -1.0]],
+                          [[50.0, 50.0, 0.0, 0.0], [90.0, 10.0, 0.5, 0.5], [70.0, -5.0, 0.0, -1.0]]])
+    leaders = np.array([[[67.0, -20.0]], [[100.0, 100.0]]])
+    engine.reset_lanes(np.arange(2), followers, leaders)
+    for b in range(2):
+        away = followers[b, :, :2] - leaders[b, 0]
+        np.testing.assert_allclose(engine.robot[4, :, b], np.arctan2(away[:, 1], away[:, 0]), rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(engine.robot[5, :, b], 0.0)
+        np.testing.assert_array_equal(engine.robot[0:4, :, b], followers[b].T)
+        np.testing.assert_array_equal(engine.robot_held[:, b], leaders[b, 0])
+    np.testing.assert_array_equal(engine.robot_next_sample, 0.0)  # the first sample is taken at once

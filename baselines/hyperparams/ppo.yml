@@ -60,3 +60,27 @@ generalist:
     redraw_every: 1500
   eval_env_kwargs:
     redraw_every: 7000
+
+# `confine train --recipe plain`: a plain feedback policy trained from scratch on Case 1, with no
+# open-loop base (residual off): its action is the leader's velocity itself. The keep-out is a
+# penalty, not an episode end, so that early, random leaders are not stopped at once.
+plain:
+  n_envs: 64
+  n_timesteps: !!float 1e7
+  policy: 'MlpPolicy'
+  n_steps: 256
+  batch_size: 4096
+  n_epochs: 5
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+  env_kwargs:
+    horizon: 30.0
+    init_radius: 0.25
+    terminate_on_violation: true
+    terminate_on_keepout: false
+    keepout_penalty: 1.0
+    tracking_penalty: 0.5

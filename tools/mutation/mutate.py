@@ -111,6 +111,8 @@ EQUIVALENT: dict[str, str] = {
         "as in the original (test_a_leader_that_stands_still_is_measured_at_its_position checks that case)",
     "confine_env/open_loop.py | if worst > 1.0 + 1e-12: | CMP | >=":
         "differs only when the largest secant component is exactly 1 + 1e-12 times the bound (in floating point)",
+    "confine_env/engine.py | self.fol[2:4, :, lanes] = robot_velocity(np.ascontiguousarray(self.robot[:, :, lanes]), "
+    "self._robot_args) | NUM | 5": "fol has 4 rows, so the slice 2:5 is the slice 2:4 (numpy clamps a slice's end)",
     "confine_env/sb3_vec_env.py | options = self._options[0] if self._options and self._options[0] else None "
     "| BOOL | or": "the condition becomes always true, so an empty options dict is passed instead of None, "
                    "which EpisodeBatch.reset treats the same",
