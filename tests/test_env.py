@@ -402,3 +402,44 @@ def test_a_reset_clears_the_last_steps_outcome_in_every_lane():
     np.testing.assert_array_equal(info["leader_velocity"], 0.0)
     np.testing.assert_array_equal(info["termination_reason"], 0)
     np.testing.assert_array_equal(info["cost"], 0.0)
+
+
+def test_the_confined_flag_at_reset_measures_from_where_the_target_starts():
+    """At reset a lane is confined iff every follower is strictly within R of gamma(0) and every
+    leader at least R from it, on a target that starts off both axes."""
+    from confine_env.engine import BatchEngine
+    from confine_env.scenarios import make_scenario
+    from confine_env.trajectories import Line
+
+    sc = make_scenario("case1", trajectory=Line((1.0, 4.0), (6.0, 4.0)), n_followers=2)
+    engine = BatchEngine(sc, 5)
+    inside = [[1.2, 4.5, 0.0, 0.0], [0.6, 3.8, 0.3, -0.2]]
+    followers = np.array([inside,
+                          [inside[0], [1.0, 5.2, 0.0, 0.0]],  # 1.2 above the target
+                          [inside[0], [2.2, 4.0, 0.0, 0.0]],  # 1.2 to its right
+                          [inside[0], [1.0, 5.0, 0.0, 0.0]],  # exactly R: not strictly inside
+                          inside])
+    leaders = np.array([[[1.0, 2.5]], [[1.0, 2.5]], [[1.0, 2.5]], [[1.0, 2.5]], [[1.0, 3.2]]])  # last: 0.8 from it
+    engine.reset_lanes(np.arange(5), followers, leaders)
+    np.testing.assert_array_equal(engine.confined, [True, False, False, False, False])
+    np.testing.assert_allclose(engine.leader_distance, [1.5, 1.5, 1.5, 1.5, 0.8], rtol=1e-12)
+
+
+def test_a_python_trajectory_steps_exactly_like_the_compiled_series_it_equals():
+    """The engine evaluates a Python trajectory outside the compiled step, at the step's end; a
+    FunctionTrajectory that is Case 1's circle must give the same episode as the circle itself."""
+    from confine_env.engine import BatchEngine
+    from confine_env.scenarios import make_scenario
+    from confine_env.trajectories import Circle, FunctionTrajectory
+
+    circle = Circle(radius=2.0, turns=1.0)
+    python = FunctionTrajectory(position_fn=circle.position, derivative_fn=circle.derivative, vectorized=True)
+    engines = [BatchEngine(make_scenario("case1", trajectory=t, T=10.0), 2) for t in (circle, python)]
+    for e in engines:
+        e.reset(np.arange(2), [np.random.default_rng(s) for s in (4, 5)])
+    actions = np.random.default_rng(0).uniform(-1, 1, (20, 2, 2))
+    for a in actions:
+        obs = [e.step(a).obs for e in engines]
+        np.testing.assert_allclose(obs[1], obs[0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(engines[1].target_pos, engines[0].target_pos, rtol=1e-12, atol=1e-12)
+    assert abs(engines[0].target_vel).max() > 0.5  # a fast target: a time offset would show

@@ -225,7 +225,10 @@ def test_reset_options_place_every_leader():
     """``options["leader"]`` of shape (M, 2) puts leader j at row j; another shape is an error."""
     engine_env = multi_leader_v1.parallel_env(n_leaders=3)
     where = np.array([[3.5, 0.0], [2.0, 1.6], [0.4, -0.3]])
-    engine_env.reset(seed=0, options={"leader": where})
+    _, infos = engine_env.reset(seed=0, options={"leader": where})
     np.testing.assert_array_equal(engine_env.engine.leader[:, :, 0].T, where)
+    # the nearest leader is the lane's leader distance; no leader has a keep-out cost yet
+    assert infos["leader_0"]["leader_distance"] == pytest.approx(np.hypot(*(where - [2.0, 0.0]).T).min(), rel=1e-12)
+    assert [infos[a]["cost"] for a in ("leader_0", "leader_1", "leader_2")] == [0.0, 0.0, 0.0]
     with pytest.raises(ValueError, match=r"options\['leader'\] must have shape \(3, 2\)"):
         engine_env.reset(seed=0, options={"leader": where[:2]})

@@ -159,3 +159,20 @@ def test_a_reset_robot_heads_away_from_the_leader_with_an_empty_integrator():
         np.testing.assert_array_equal(engine.robot[0:4, :, b], followers[b].T)
         np.testing.assert_array_equal(engine.robot_held[:, b], leaders[b, 0])
     np.testing.assert_array_equal(engine.robot_next_sample, 0.0)  # the first sample is taken at once
+
+
+def test_threads_do_not_change_a_robot_episode():
+    """``num_threads`` only shares the point-mass kernel's lane blocks; a robot lane has its own
+    integrator, and its episode (state, substep count, outcome) is the same with any thread count."""
+    from confine_env.engine import BatchEngine
+    from confine_env.scenarios import make_scenario
+
+    sc = make_scenario("pheeno", follower_model="unicycle", n_followers=2)
+    engines = [BatchEngine(sc, 3, num_threads=n) for n in (1, 2)]
+    for e in engines:
+        e.reset(np.arange(3), [np.random.default_rng(s) for s in range(3)])
+    for a in np.random.default_rng(1).uniform(-1, 1, (5, 3, 2)):
+        results = [e.step(a) for e in engines]
+        np.testing.assert_array_equal(results[1].obs, results[0].obs)
+        for key, value in engines[0].infos().items():
+            np.testing.assert_array_equal(engines[1].infos()[key], value, err_msg=key)

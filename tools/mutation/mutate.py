@@ -113,6 +113,12 @@ EQUIVALENT: dict[str, str] = {
         "differs only when the largest secant component is exactly 1 + 1e-12 times the bound (in floating point)",
     "confine_env/engine.py | self.fol[2:4, :, lanes] = robot_velocity(np.ascontiguousarray(self.robot[:, :, lanes]), "
     "self._robot_args) | NUM | 5": "fol has 4 rows, so the slice 2:5 is the slice 2:4 (numpy clamps a slice's end)",
+    "confine_env/engine.py | threaded = self.robot is None and self.num_threads > 1 | CMP | >=":
+        "one thread through the threaded kernel is bit-identical to the fused step (the threads contract, "
+        "tests/test_vector_env.py); only the speed differs",
+    "confine_env/engine.py | threaded = self.robot is None and self.num_threads > 1 | NUM | 2":
+        "two threads through the fused step instead of the threaded kernel: bit-identical by the same "
+        "contract; only the speed differs",
     "confine_env/sb3_vec_env.py | options = self._options[0] if self._options and self._options[0] else None "
     "| BOOL | or": "the condition becomes always true, so an empty options dict is passed instead of None, "
                    "which EpisodeBatch.reset treats the same",
