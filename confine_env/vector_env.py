@@ -47,6 +47,10 @@ class ConfineVectorEnv(VectorEnv):
                  num_threads: int = 1, max_followers: int | None = None, **overrides: Any):
         if render_mode is not None:
             raise ValueError(f"render_mode must be None for the vector env (render a ConfineEnv), got {render_mode!r}")
+        if "randomization" in overrides:
+            raise ValueError("randomization: the vector env steps all lanes through one scenario; randomised "
+                             "episodes are ConfineEnv(randomization=...) or, for SB3 training, "
+                             "confine_env.sb3_vec_env.RandomizedSB3VecEnv")
         mode = as_autoreset_mode(autoreset_mode)
         self.scenario = make_scenario(scenario, caller="ConfineVectorEnv.__init__", **overrides)
         if self.scenario.n_leaders != 1:

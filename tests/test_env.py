@@ -412,17 +412,18 @@ def test_the_confined_flag_at_reset_measures_from_where_the_target_starts():
     from confine_env.trajectories import Line
 
     sc = make_scenario("case1", trajectory=Line((1.0, 4.0), (6.0, 4.0)), n_followers=2)
-    engine = BatchEngine(sc, 5)
     inside = [[1.2, 4.5, 0.0, 0.0], [0.6, 3.8, 0.3, -0.2]]
     followers = np.array([inside,
                           [inside[0], [1.0, 5.2, 0.0, 0.0]],  # 1.2 above the target
                           [inside[0], [2.2, 4.0, 0.0, 0.0]],  # 1.2 to its right
                           [inside[0], [1.0, 5.0, 0.0, 0.0]],  # exactly R: not strictly inside
-                          inside])
-    leaders = np.array([[[1.0, 2.5]], [[1.0, 2.5]], [[1.0, 2.5]], [[1.0, 2.5]], [[1.0, 3.2]]])  # last: 0.8 from it
-    engine.reset_lanes(np.arange(5), followers, leaders)
-    np.testing.assert_array_equal(engine.confined, [True, False, False, False, False])
-    np.testing.assert_allclose(engine.leader_distance, [1.5, 1.5, 1.5, 1.5, 0.8], rtol=1e-12)
+                          inside, inside])
+    # the last two leaders: 0.8 from the target (inside the keep-out), exactly R from it (outside)
+    leaders = np.array([[[1.0, 2.5]], [[1.0, 2.5]], [[1.0, 2.5]], [[1.0, 2.5]], [[1.0, 3.2]], [[1.0, 3.0]]])
+    engine = BatchEngine(sc, 6)
+    engine.reset_lanes(np.arange(6), followers, leaders)
+    np.testing.assert_array_equal(engine.confined, [True, False, False, False, False, True])
+    np.testing.assert_allclose(engine.leader_distance, [1.5, 1.5, 1.5, 1.5, 0.8, 1.0], rtol=1e-12)
 
 
 def test_a_python_trajectory_steps_exactly_like_the_compiled_series_it_equals():

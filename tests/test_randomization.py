@@ -133,3 +133,9 @@ def test_the_documented_ranges_are_the_dataclass_defaults():
     rows = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in block.strip().splitlines()[2:]}
     defaults = {f.name: str(getattr(Randomization(), f.name)) for f in dataclasses.fields(Randomization)}
     assert rows == defaults
+
+
+def test_the_vector_env_refuses_randomization_and_says_where_it_is():
+    with pytest.raises(ValueError, match="RandomizedSB3VecEnv"):
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", observation_encoding="set",
+                     randomization=True)

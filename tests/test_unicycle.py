@@ -176,3 +176,31 @@ def test_threads_do_not_change_a_robot_episode():
         np.testing.assert_array_equal(results[1].obs, results[0].obs)
         for key, value in engines[0].infos().items():
             np.testing.assert_array_equal(engines[1].infos()[key], value, err_msg=key)
+
+
+def test_a_robot_lane_whose_integration_fails_keeps_its_state_and_leaves_the_others_alone():
+    """A follower exactly on the leader makes the RK4 step non-finite: that lane ends with
+    integration_failed and keeps the state of the step's start (robot, held leader position,
+    next sensing time), while the other lanes step exactly as they would without it."""
+    from confine_env.engine import REASON_INTEGRATION, BatchEngine
+    from confine_env.scenarios import make_scenario
+
+    sc = make_scenario("pheeno", follower_model="unicycle", n_followers=2, robot_sensing_period=0.25)
+    followers = np.array([[[80.0, 5.0, 0.0, 0.0], [60.0, -30.0, 0.0, 0.0]],
+                          [[67.0, -20.0, 0.0, 0.0], [70.0, 0.0, 0.0, 0.0]],  # follower 0 on the leader
+                          [[50.0, 50.0, 0.0, 0.0], [90.0, 10.0, 0.0, 0.0]]])
+    leaders = np.array([[[67.0, -25.0]], [[67.0, -20.0]], [[100.0, 100.0]]])
+    engine, others = BatchEngine(sc, 3), BatchEngine(sc, 2)
+    engine.reset_lanes(np.arange(3), followers, leaders)
+    others.reset_lanes(np.arange(2), followers[[0, 2]], leaders[[0, 2]])
+    before = engine.snapshot()
+    res = engine.step(np.full((3, 2), 0.3))
+    assert list(res.reason) == [0, REASON_INTEGRATION, 0] and np.isfinite(engine.robot).all()
+    after = engine.snapshot([1])
+    for name in ("robot", "robot_held", "robot_next_sample", "fol", "leader", "t"):
+        np.testing.assert_array_equal(after[name], before[name][..., [1]], err_msg=name)
+    others.step(np.full((2, 2), 0.3))
+    moved, alone = engine.snapshot([0, 2]), others.snapshot()
+    for name in ("robot", "robot_held", "robot_next_sample", "fol"):
+        np.testing.assert_array_equal(moved[name], alone[name], err_msg=name)
+    assert (alone["robot_next_sample"] == 0.25).all()  # they did sense, and move on
