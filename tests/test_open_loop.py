@@ -238,3 +238,20 @@ def test_a_speed_bound_at_the_orbits_largest_component_is_admissible_and_clipped
     for vmax in (top * (1 - 1e-11), top / 1.5):
         with pytest.raises(ValueError, match="above leader_max_speed"):
             open_loop_actions(make_scenario("case1", leader_max_speed=vmax, **kw), phase=0.0)
+
+
+def test_residual_mode_applies_the_open_loop_on_a_one_step_episode():
+    """A horizon of one control step still has an open-loop base (one action): a zero correction
+    moves the leader with the open loop's first velocity, not at rest."""
+    from confine_env.engine import BatchEngine
+    from confine_env.open_loop import open_loop_actions
+    from confine_env.scenarios import make_scenario
+
+    sc = make_scenario("case1", residual=-1, horizon=0.02)
+    assert sc.max_steps == 1
+    engine = BatchEngine(sc, 1)
+    engine.reset(np.zeros(1, dtype=np.int64), [np.random.default_rng(0)])
+    engine.step(np.zeros((1, 2)))
+    want = open_loop_actions(sc, phase=0.0, direction=-1)[0] * sc.leader_max_speed
+    np.testing.assert_allclose(engine.leader_vel[:, 0, 0], want, rtol=1e-12)
+    assert np.abs(want).max() > 1.0

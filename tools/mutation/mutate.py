@@ -119,6 +119,8 @@ EQUIVALENT: dict[str, str] = {
     "confine_env/engine.py | threaded = self.robot is None and self.num_threads > 1 | NUM | 2":
         "two threads through the fused step instead of the threaded kernel: bit-identical by the same "
         "contract; only the speed differs",
+    "confine_env/engine.py | self.fol[2:4] = robot_velocity(self.robot, self._robot_args) | NUM | 5":
+        "fol has 4 rows, so the slice 2:5 is the slice 2:4 (numpy clamps a slice's end)",
     "confine_env/sb3_vec_env.py | options = self._options[0] if self._options and self._options[0] else None "
     "| BOOL | or": "the condition becomes always true, so an empty options dict is passed instead of None, "
                    "which EpisodeBatch.reset treats the same",
@@ -420,6 +422,33 @@ def run_mutant(repo: Path, base_repo: Path, m: Mutant, target: Target, base_cach
             "source": original.splitlines()[m.line - 1].strip()}
 
 
+def _signature(path: str, source: str, col: int, op: str, new: str) -> tuple:
+    return path, source, col, op, new
+
+
+def reuse_moved(done: dict[str, dict], plan: dict[str, list[Mutant]], src: Path) -> list[dict]:
+    """Results for mutants whose line only moved since they were run: a killed mutant of the same
+    source line, column, operator and replacement (edits elsewhere in the file shift line numbers,
+    and so keys). Only kills are carried over (tests are only ever added, so a kill stays a kill);
+    a survivor is run again. Identical lines are matched in order."""
+    killed: dict[tuple, list[dict]] = {}
+    for r in done.values():
+        if r["status"].startswith("killed"):
+            col = int(r["key"].split(":")[2])
+            killed.setdefault(_signature(r["path"], r["source"], col, r["op"], r["new"]), []).append(r)
+    moved = []
+    for path, mutants in plan.items():
+        lines = (src / path).read_text().splitlines() if mutants else []
+        for m in mutants:
+            if m.key in done:
+                continue
+            candidates = killed.get(_signature(path, lines[m.line - 1].strip(), m.col, m.op, m.new))
+            if candidates:
+                old = candidates.pop(0)
+                moved.append({**old, "key": m.key, "line": m.line, "moved_from": old["key"]})
+    return moved
+
+
 def summarize(results: list[dict]) -> str:
     lines = ["| module | mutants | killed | survived | equivalent | score (non-equivalent killed) |",
              "|---|---|---|---|---|---|"]
@@ -459,6 +488,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="run again only the mutants that survived last time (after adding tests)")
     p.add_argument("--limit", type=int, default=None, help="at most this many mutants per module (a smoke run)")
     p.add_argument("--summary", action="store_true", help="print the summary of the recorded results and exit")
+    p.add_argument("--no-moved", action="store_true",
+                   help="run every mutant not recorded under its key, even one whose line only moved")
     args = p.parse_args(argv)
     chosen = [t for t in TARGETS if args.module is None
               or any(m in (t, Path(t).stem, Path(t).name) for m in args.module)]
@@ -499,6 +530,11 @@ def main(argv: list[str] | None = None) -> int:
             done[r["key"]] = r
     if args.survivors:
         done = {k: r for k, r in done.items() if r["status"] != "survived"}
+    if not args.no_moved:
+        for r in reuse_moved(done, plan, src):
+            done[r["key"]] = r
+            with open(results_file, "a") as f:
+                f.write(json.dumps(r) + "\n")
     base_cache = work / "cache-base"
     slots: queue.SimpleQueue[int] = queue.SimpleQueue()
     for i in range(len(repos)):
