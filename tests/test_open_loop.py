@@ -252,6 +252,12 @@ def test_residual_mode_applies_the_open_loop_on_a_one_step_episode():
     engine = BatchEngine(sc, 1)
     engine.reset(np.zeros(1, dtype=np.int64), [np.random.default_rng(0)])
     engine.step(np.zeros((1, 2)))
-    want = open_loop_actions(sc, phase=0.0, direction=-1)[0] * sc.leader_max_speed
-    np.testing.assert_allclose(engine.leader_vel[:, 0, 0], want, rtol=1e-12)
-    assert np.abs(want).max() > 1.0
+    base = open_loop_actions(sc, phase=0.0, direction=-1)[0]
+    np.testing.assert_allclose(engine.leader_vel[:, 0, 0], base * sc.leader_max_speed, rtol=1e-12)
+    assert np.abs(base).max() > 0.1
+    strong = BatchEngine(make_scenario("case1", residual=-1, horizon=0.02, residual_scale=2.0), 1)
+    for sign in (1.0, -1.0):  # base +- 2 leaves the box in both components: clipped to the bound
+        strong.reset(np.zeros(1, dtype=np.int64), [np.random.default_rng(0)])
+        strong.step(np.full((1, 2), sign))
+        assert np.abs(base + 2.0 * sign).min() > 1.0
+        np.testing.assert_allclose(strong.leader_vel[:, 0, 0], np.full(2, sign * sc.leader_max_speed), rtol=1e-12)
