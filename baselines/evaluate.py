@@ -30,11 +30,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from agents.loading import load_policy, policy_env_kwargs
-from agents.spec import PolicySpec, parse_policy_spec
-from confine_env.episodes import EpisodeBatch
-from confine_env.roa import leader_actions, observation_options, wilson_interval
-from confine_env.scenarios import make_scenario
+from agents.loading import policy_env_kwargs
+from agents.spec import parse_policy_spec
+from baselines.rollouts import run_episodes
+from confine_env.roa import wilson_interval
 
 SHIPPED_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_case1.zip")
 GENERALIST_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_generalist.zip")
@@ -52,62 +51,6 @@ class Metrics:
     keepout_violation_time: float
     mean_return: float
     std_return: float
-
-
-def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: int, record: int = 0,
-                 planner: dict | None = None):
-    """Play ``episodes`` lanes (one leader or ``n_leaders`` in ``env_kwargs``) to their first end, in
-    one batch; return per-episode arrays and recorded paths. ``env_kwargs`` should include the options
-    the policy needs (:func:`agents.loading.policy_env_kwargs`); ``planner`` the options of a
-    ``plan:`` spec (:class:`agents.planning.PlannerOptions` fields)."""
-    sc = make_scenario(**env_kwargs)
-    policy = load_policy(spec, sc, planner if parse_policy_spec(spec).kind == "plan" else None)
-    observation = observation_options(policy)  # the observation the policy was trained on
-    batch = EpisodeBatch(sc, episodes, observation["encoding"], max_followers=observation["max_followers"])
-    obs, info = batch.reset(seed=seed)
-    R = sc.physics.R
-    live = np.ones(episodes, dtype=bool)
-    success = np.zeros(episodes, dtype=bool)
-    ret = np.zeros(episodes)
-    err_sum = np.zeros(episodes)
-    err_max = np.zeros(episodes)
-    steps = np.zeros(episodes)
-    violation = np.zeros(episodes)
-    paths = [[] for _ in range(record)]
-    state, start = None, np.ones(episodes, dtype=bool)
-    bar = _episode_bar(episodes, spec) if hasattr(policy, "bind") else None  # planners are slow: show progress
-    while live.any():
-        action, state = leader_actions(policy, obs, state, start, batch.engine, live)
-        start[:] = False
-        out = batch.step(action)
-        obs, reward, term, trunc, info = out.obs, out.reward, out.terminated, out.truncated, out.infos
-        d = np.linalg.norm(info["followers"][:, :, :2] - info["target"][:, None, :], axis=2) / R
-        ret += np.where(live, reward, 0.0)
-        err_sum += np.where(live, d.mean(axis=1), 0.0)
-        err_max = np.where(live, np.maximum(err_max, d.max(axis=1)), err_max)
-        violation += np.where(live, info["cost"] * sc.dt, 0.0)
-        steps += live
-        for i in range(record):
-            if live[i]:
-                target = info["target"][i]
-                paths[i].append((info["followers"][i, :, :2] - target, info["leader"][i] - target))
-        done = live & (term | trunc)
-        success[done] = info["confined"][done] & ~term[done]
-        live &= ~done
-        if bar is not None:
-            bar.update(int(done.sum()))
-    if bar is not None:
-        bar.close()
-    return {"success": success, "return": ret, "mean_err": err_sum / np.maximum(steps, 1), "max_err": err_max,
-            "violation": violation}, paths, sc
-
-
-def _episode_bar(episodes: int, spec):
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=episodes, unit="episode", desc=parse_policy_spec(spec).label, leave=False)
 
 
 def _metrics(label: str, per: dict, episodes: int) -> Metrics:

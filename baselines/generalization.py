@@ -89,7 +89,7 @@ def _label(spec: str) -> str:
 
 def _run_one(variant: Variant, spec: str, episodes: int, seed: int) -> SuiteRow:
     from agents.loading import load_policy, policy_env_kwargs
-    from baselines.evaluate import run_episodes
+    from baselines.rollouts import run_episodes
     from confine_env.roa import wilson_interval
     from confine_env.scenarios import make_scenario
 
