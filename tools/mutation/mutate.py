@@ -500,13 +500,19 @@ def main(argv: list[str] | None = None) -> int:
     results_file = work / "results.jsonl"
     if args.fresh and results_file.exists():
         results_file.unlink()
-    if args.summary:
+    if args.summary:  # the work tree's mutants, with the recorded (or moved) result of each
         latest = {}
         for line in results_file.read_text().splitlines():
             r = json.loads(line)
-            if r["path"] in chosen:
-                latest[r["key"]] = r
-        print(summarize(list(latest.values())))
+            latest[r["key"]] = r
+        plan = {t: mutants_of(t, (ROOT / t).read_text()) for t in chosen}
+        if not args.no_moved:
+            latest.update({r["key"]: r for r in reuse_moved(latest, plan, ROOT)})
+        print(summarize([latest[m.key] for ms in plan.values() for m in ms if m.key in latest]))
+        for t, ms in plan.items():
+            missing = sum(m.key not in latest for m in ms)
+            if missing:
+                print(f"{t}: {missing} of its {len(ms)} mutants not run yet")
         return 0
     repos = [work / f"repo-{i}" for i in range(max(1, args.jobs))]
     if not args.list:
