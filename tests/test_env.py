@@ -444,3 +444,16 @@ def test_a_python_trajectory_steps_exactly_like_the_compiled_series_it_equals():
         np.testing.assert_allclose(obs[1], obs[0], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(engines[1].target_pos, engines[0].target_pos, rtol=1e-12, atol=1e-12)
     assert abs(engines[0].target_vel).max() > 0.5  # a fast target: a time offset would show
+
+
+def test_the_engine_target_is_gamma_of_t_over_T_and_its_time_derivative():
+    """``BatchEngine.target(t)``: Case 1's circle written out, gamma = 2 (cos, sin)(2 pi t / T)."""
+    from confine_env.engine import BatchEngine
+    from confine_env.scenarios import make_scenario
+
+    sc = make_scenario("case1")
+    t = np.array([0.0, 1.0, 30.0, 100.0])
+    pos, vel = BatchEngine(sc, 1).target(t)
+    w = 2.0 * np.pi / sc.T
+    np.testing.assert_allclose(pos, 2.0 * np.array([np.cos(w * t), np.sin(w * t)]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(vel, 2.0 * w * np.array([-np.sin(w * t), np.cos(w * t)]), rtol=0, atol=1e-12)

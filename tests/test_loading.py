@@ -30,3 +30,14 @@ def test_open_loop_spec_accepts_omega_zero_and_fractions():
 
     assert parse_policy_spec("open_loop:cw:0").omega == 0.0
     assert parse_policy_spec("open_loop:ccw:0.5").omega == 0.5
+
+
+def test_a_plan_spec_builds_a_planner_with_the_options_given():
+    from agents.planning import PlannerOptions, PlanningLeader
+    from confine_env.scenarios import make_scenario
+
+    sc = make_scenario("case1")
+    default = load_policy("plan:open_loop", sc)
+    assert isinstance(default, PlanningLeader) and default.options == PlannerOptions()
+    chosen = load_policy("plan:open_loop", sc, planner={"candidates": 4, "horizon": 1.0})
+    assert (chosen.options.candidates, chosen.options.horizon) == (4, 1.0)
