@@ -121,6 +121,8 @@ EQUIVALENT: dict[str, str] = {
         "contract; only the speed differs",
     "confine_env/engine.py | self.fol[2:4] = robot_velocity(self.robot, self._robot_args) | NUM | 5":
         "fol has 4 rows, so the slice 2:5 is the slice 2:4 (numpy clamps a slice's end)",
+    "confine_env/engine.py | away = followers[:, :, 0:2] - leaders[:, 0:1, :] | NUM | 2":
+        "the robot model has one leader (n_leaders > 1 is refused with it), so leaders[:, 0:2] is leaders[:, 0:1]",
     "confine_env/sb3_vec_env.py | options = self._options[0] if self._options and self._options[0] else None "
     "| BOOL | or": "the condition becomes always true, so an empty options dict is passed instead of None, "
                    "which EpisodeBatch.reset treats the same",
