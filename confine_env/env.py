@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from confine_env.engine import BatchEngine, action_space, check_action
-from confine_env.randomization import RANDOMIZED_KEYWORDS, Randomization, draw_scenario
+from confine_env.randomization import Randomization, draw_scenario, randomized_slots
 from confine_env.rendering import RenderingMixin
 from confine_env.scenarios import make_scenario
 
@@ -142,13 +142,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.randomization = Randomization.from_options(randomization)
         if self.randomization is not None:
-            clash = sorted(set(overrides) & set(RANDOMIZED_KEYWORDS))
-            if clash:
-                raise ValueError(f"{clash} are drawn by the randomisation; set their ranges in randomization= instead")
-            if observation_encoding != "set":
-                raise ValueError(f"randomization needs observation_encoding='set' (N is drawn), "
-                                 f"got {observation_encoding!r}")
-            max_followers = max_followers or self.randomization.n_followers[1]
+            max_followers = randomized_slots(self.randomization, overrides, observation_encoding, max_followers)
             overrides.setdefault("n_followers", self.randomization.n_followers[1])  # the space's N until a draw
         self.scenario = make_scenario(scenario, caller="ConfineEnv.__init__", **overrides)
         self._base_scenario = self.scenario

@@ -23,7 +23,7 @@ import numpy as np
 from confine_env.params import Scenario, check_range
 from confine_env.trajectories import Circle, Line, Waypoints
 
-__all__ = ["Randomization", "draw_scenario", "TARGET_FAMILIES", "RANDOMIZED_KEYWORDS"]
+__all__ = ["Randomization", "draw_scenario", "randomized_slots", "TARGET_FAMILIES", "RANDOMIZED_KEYWORDS"]
 
 TARGET_FAMILIES = ("circle", "line", "spline")
 RANDOMIZED_KEYWORDS = ("trajectory", "A", "k", "alpha", "n_followers", "init_radius")  # what a draw sets
@@ -97,6 +97,18 @@ class Randomization:
             return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in options.items()})
         raise ValueError(f"randomization must be None, True, a dict of Randomization fields or a Randomization, "
                          f"got {options!r}")
+
+
+def randomized_slots(randomization: Randomization, overrides: dict, encoding: str,
+                     max_followers: int | None) -> int:
+    """The follower slots of a randomised env's observation (``max_followers``, default the largest
+    N drawn); ``ValueError`` for an encoding other than ``"set"`` or an override the draw sets."""
+    if encoding != "set":
+        raise ValueError(f"randomization needs observation_encoding='set' (N is drawn), got {encoding!r}")
+    clash = sorted(set(overrides) & set(RANDOMIZED_KEYWORDS))
+    if clash:
+        raise ValueError(f"{clash} are drawn by the randomisation; set their ranges in randomization= instead")
+    return int(max_followers or randomization.n_followers[1])
 
 
 def _mean_speed(scenario: Scenario) -> float:

@@ -197,19 +197,13 @@ class RandomizedSB3VecEnv(ConcatSB3VecEnv):
                  scenario="case1", max_followers: int | None = None, observation_encoding: str = "set",
                  **overrides: Any):
         from confine_env.params import check_range
-        from confine_env.randomization import RANDOMIZED_KEYWORDS, Randomization
+        from confine_env.randomization import Randomization, randomized_slots
 
         check_range("groups", groups, 1, num_envs, integer=True)
         check_range("redraw_every", redraw_every, 1, None, integer=True)
-        if observation_encoding != "set":
-            raise ValueError(f"randomised training needs observation_encoding='set' (N is drawn), "
-                             f"got {observation_encoding!r}")
-        clash = sorted(set(overrides) & set(RANDOMIZED_KEYWORDS))
-        if clash:
-            raise ValueError(f"{clash} are drawn by the randomisation; set their ranges in randomization= instead")
         self.randomization = Randomization.from_options(randomization if randomization is not None else True)
+        self.max_followers = randomized_slots(self.randomization, overrides, observation_encoding, max_followers)
         self.base = make_scenario(scenario, caller="RandomizedSB3VecEnv.__init__", **overrides)
-        self.max_followers = max_followers or self.randomization.n_followers[1]
         self.redraw_every = int(redraw_every)
         share, extra = divmod(int(num_envs), int(groups))
         self._sizes = [share + (k < extra) for k in range(int(groups))]
