@@ -24,8 +24,8 @@ from confine_env.trajectories import Line, Waypoints
 __all__ = ["Variant", "SUITE", "run_suite", "format_suite_table", "plot_suite"]
 
 _CASE1_T = 40.0 * math.pi
+_LINE = Line((2.0, 0.0), (2.0 + 4.0 * math.pi, 0.0))  # as long as Case 1's circle, from its start
 # a spline through fixed waypoints, about as long as Case 1's circle (4 pi), with turns both ways
-_LINE = Line((2.0, 0.0), (2.0 + 4.0 * math.pi, 0.0))
 _SPLINE = Waypoints(points=((2.0, 0.0), (3.5, 2.0), (2.5, 4.5), (0.5, 4.0), (-0.5, 5.5), (-2.5, 4.0)))
 
 
@@ -95,7 +95,8 @@ def _run_one(variant: Variant, spec: str, episodes: int, seed: int) -> SuiteRow:
 
     kwargs = {**policy_env_kwargs(spec), **variant.overrides}  # the variant's scenario wins
     label = _label(spec)
-    if not _fits(load_policy(spec, make_scenario(**kwargs)), make_scenario(**kwargs)):
+    scenario = make_scenario(**kwargs)
+    if not _fits(load_policy(spec, scenario), scenario):
         return SuiteRow(variant.name, label, 0, None)
     per, _, _ = run_episodes(spec, kwargs, episodes, seed)
     wins = int(per["success"].sum())
