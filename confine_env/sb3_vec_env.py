@@ -181,6 +181,12 @@ class ConcatSB3VecEnv(VecEnv):
         return [None for _ in range(self.num_envs)]
 
 
+def _even_split(total: int, parts: int) -> list[int]:
+    """``total`` lanes in ``parts`` parts as even as possible, the first parts taking the remainder."""
+    share, extra = divmod(int(total), int(parts))
+    return [share + (k < extra) for k in range(int(parts))]
+
+
 class RandomizedSB3VecEnv(ConcatSB3VecEnv):
     """Domain randomisation for training: ``groups`` groups of lanes, each playing a scenario drawn
     with :func:`confine_env.randomization.draw_scenario` (its own N, physics, target path and
@@ -205,8 +211,7 @@ class RandomizedSB3VecEnv(ConcatSB3VecEnv):
         self.max_followers = randomized_slots(self.randomization, overrides, observation_encoding, max_followers)
         self.base = make_scenario(scenario, caller="RandomizedSB3VecEnv.__init__", **overrides)
         self.redraw_every = int(redraw_every)
-        share, extra = divmod(int(num_envs), int(groups))
-        self._sizes = [share + (k < extra) for k in range(int(groups))]
+        self._sizes = _even_split(num_envs, groups)
         self._rng = np.random.default_rng()
         self._steps = 0
         super().__init__(self._draw_parts())
@@ -269,6 +274,5 @@ def make_sb3_vec_env(num_envs: int = 1, n_followers: int | list[int] | None = No
     if kwargs["observation_encoding"] != "set":
         raise ValueError("n_followers as a list needs observation_encoding='set', "
                          f"got {kwargs['observation_encoding']!r}")
-    share, extra = divmod(int(num_envs), len(counts))
-    return ConcatSB3VecEnv([ConfineSB3VecEnv(share + (k < extra), n_followers=n, **kwargs)
-                            for k, n in enumerate(counts)])
+    return ConcatSB3VecEnv([ConfineSB3VecEnv(size, n_followers=n, **kwargs)
+                            for size, n in zip(_even_split(num_envs, len(counts)), counts)])
