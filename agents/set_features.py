@@ -40,9 +40,14 @@ class FollowerSetExtractor(BaseFeaturesExtractor):
         n_leaders: leaders in the observation (its head has ``6 + 4 (M - 1)`` entries).
         hidden: width of ``phi``'s hidden layer.
         embedding: width of each follower's embedding and of the head's features.
+        target_velocity_gain: a fixed factor on the target-velocity entries (2, 3) of the head. They
+            are normalised by the leader's speed bound, so Case 1's target (0.1 against 15) reads
+            0.007 and four times its speed 0.027: a gain lets the network tell such speeds apart.
+            1 (the default) is the extractor of the shipped models.
     """
 
-    def __init__(self, observation_space: gym.spaces.Box, n_leaders: int = 1, hidden: int = 64, embedding: int = 64):
+    def __init__(self, observation_space: gym.spaces.Box, n_leaders: int = 1, hidden: int = 64, embedding: int = 64,
+                 target_velocity_gain: float = 1.0):
         self.head = head_size(n_leaders)
         size = int(observation_space.shape[0])
         slots, rest = divmod(size - self.head, SLOT_SIZE)
@@ -55,9 +60,12 @@ class FollowerSetExtractor(BaseFeaturesExtractor):
         self.phi = nn.Sequential(nn.Linear(SLOT_SIZE - 1 + self.head, hidden), nn.Tanh(),
                                  nn.Linear(hidden, embedding), nn.Tanh())
         self.own = nn.Sequential(nn.Linear(self.head, embedding), nn.Tanh())
+        gains = torch.ones(self.head)
+        gains[2:4] = float(target_velocity_gain)
+        self.register_buffer("head_gains", gains, persistent=False)  # not in the saved weights: a setting
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        head = observations[:, :self.head]
+        head = observations[:, :self.head] * self.head_gains
         slots = observations[:, self.head:].reshape(-1, self.slots, SLOT_SIZE)
         present = slots[..., SLOT_SIZE - 1:] > 0.5  # (B, K, 1)
         pairs = torch.cat([slots[..., :SLOT_SIZE - 1], head.unsqueeze(1).expand(-1, self.slots, -1)], dim=-1)

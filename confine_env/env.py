@@ -116,7 +116,9 @@ class ConfineEnv(RenderingMixin, gym.Env):
       comparable) and changes ``info``: ``termination_reason`` became an integer code, and the keys
       are the same on every step; unknown keywords raise ``TypeError``. Added since, with the
       default observation unchanged: ``observation_encoding="set"``, ``max_followers`` and
-      ``randomization``.
+      ``randomization``. The vector env and ``ConfineSB3VecEnv`` now raise
+      ``gymnasium.error.ResetNeeded`` for a step before every lane was reset (it stepped a
+      placeholder state before).
 
     ## Example
     >>> import gymnasium as gym

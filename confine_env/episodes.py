@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
@@ -75,6 +76,7 @@ class EpisodeBatch:
         self.num_envs = self.engine.num_envs
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._ended = np.zeros(self.num_envs, dtype=bool)  # lanes whose episode ended in the last step
+        self._never_reset = np.ones(self.num_envs, dtype=bool)  # their state is a placeholder, not an episode
 
     @property
     def scenario(self) -> Scenario:
@@ -98,9 +100,14 @@ class EpisodeBatch:
         lanes = np.flatnonzero(mask)
         self.engine.reset(lanes, [self._rngs[lane] for lane in lanes], options)
         self._ended[lanes] = False
+        self._never_reset[lanes] = False
 
     def step(self, actions: np.ndarray) -> BatchStep:
         """Step every lane with finite ``actions`` ``(B, M, 2)``, then autoreset as the mode says."""
+        if self._never_reset.any():
+            lanes = np.flatnonzero(self._never_reset)
+            raise ResetNeeded(f"{lanes.size} of {self.num_envs} lanes (the first: {lanes[:8].tolist()}) have never "
+                              "been reset: call reset() before step()")
         if self.autoreset_mode == AutoresetMode.DISABLED and self._ended.any():
             raise ValueError(f"lanes {np.flatnonzero(self._ended).tolist()} have ended; with autoreset_mode "
                              "DISABLED reset them first: reset(options={'reset_mask': mask})")

@@ -47,7 +47,9 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     denom = 1.0 + z * z / n
     center = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, center - half), min(1.0, center + half)
+    # the interval holds p exactly; rounding alone can put an end a last bit past it (10 of 10 gave
+    # an upper end of 1 - 1e-16, 0 of 200 a lower end of 2e-18)
+    return min(p, max(0.0, center - half)), max(p, min(1.0, center + half))
 
 
 def leader_actions(policy, obs: np.ndarray, state, episode_start: np.ndarray, engine: BatchEngine | None = None,

@@ -32,7 +32,23 @@ from confine_env.scenarios import make_scenario
 __all__ = ["ConfineSB3VecEnv", "ConcatSB3VecEnv", "RandomizedSB3VecEnv", "make_sb3_vec_env"]
 
 
-class ConfineSB3VecEnv(VecEnv):
+class _CheckedRows:
+    """SB3's ``indices`` as a list of rows in ``0 .. num_envs - 1``: negative rows count from the end,
+    as in ``DummyVecEnv``, and a row outside the env is an ``IndexError`` rather than ignored."""
+
+    num_envs: int
+
+    def _get_indices(self, indices) -> list[int]:
+        rows = range(self.num_envs) if indices is None else [indices] if isinstance(indices, int) else indices
+        out = []
+        for i in rows:
+            if not -self.num_envs <= int(i) < self.num_envs:
+                raise IndexError(f"row index {i} is out of range for a VecEnv of num_envs={self.num_envs} rows")
+            out.append(int(i) % self.num_envs)
+        return out
+
+
+class ConfineSB3VecEnv(_CheckedRows, VecEnv):
     """SB3 ``VecEnv`` with ``num_envs`` native episodes of ``n_leaders`` leaders each, so
     ``num_envs * n_leaders`` rows; other keywords are the env's (``scenario``, overrides,
     ``observation_encoding``, ``num_threads``)."""
@@ -95,6 +111,7 @@ class ConfineSB3VecEnv(VecEnv):
         return [getattr(target, attr_name) for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        self._get_indices(indices)  # the rows share one episode batch, but a bad row is still an error
         setattr(self.episodes, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
@@ -108,7 +125,7 @@ class ConfineSB3VecEnv(VecEnv):
         return [None for _ in range(self.num_envs)]
 
 
-class ConcatSB3VecEnv(VecEnv):
+class ConcatSB3VecEnv(_CheckedRows, VecEnv):
     """Several :class:`ConfineSB3VecEnv` side by side as one SB3 ``VecEnv``: the rows of the first,
     then those of the second, and so on. Its use is training one policy on several follower
     counts at once: with ``observation_encoding="set"`` and a common ``max_followers`` every part
@@ -213,7 +230,6 @@ class RandomizedSB3VecEnv(ConcatSB3VecEnv):
         self.redraw_every = int(redraw_every)
         self._sizes = _even_split(num_envs, groups)
         self._rng = np.random.default_rng()
-        self._steps = 0
         super().__init__(self._draw_parts())
 
     def _draw_parts(self) -> list[ConfineSB3VecEnv]:
@@ -234,7 +250,7 @@ class RandomizedSB3VecEnv(ConcatSB3VecEnv):
 
     def reset(self) -> np.ndarray:
         self.parts = self._draw_parts()
-        self._steps = 0
+        self._steps = 0  # steps since this reset (the parts refuse a step before the first reset)
         return super().reset()
 
     def step_wait(self):

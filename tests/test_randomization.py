@@ -124,6 +124,67 @@ def test_randomised_training_env_is_reproducible_and_truncates_at_a_redraw():
         make_sb3_vec_env(4, randomization=True, init_radius=0.2)
 
 
+def test_the_training_env_redraws_every_redraw_every_steps_after_reset():
+    pytest.importorskip("stable_baselines3")
+    from gymnasium.error import ResetNeeded
+
+    from confine_env.sb3_vec_env import RandomizedSB3VecEnv
+
+    venv = RandomizedSB3VecEnv(2, groups=1, redraw_every=2, residual=-1)
+    zero = np.zeros((2, 2))
+    with pytest.raises(ResetNeeded, match="call reset"):
+        venv.step(zero)
+    venv.seed(1)
+    venv.reset()
+    assert [bool(venv.step(zero)[2].all()) for _ in range(4)] == [False, True, False, True]
+    venv.reset()
+    venv.step(zero)
+    venv.reset()  # a reset starts the count again
+    assert [bool(venv.step(zero)[2].any()) for _ in range(5)] == [False, True, False, True, False]
+
+
+def test_the_training_env_seeds_each_group_from_its_documented_stream():
+    """Group g's scenario and its lanes' seed are the (2g)-th and (2g + 1)-th draws of
+    ``default_rng(seed)``, the seed from [0, 2**31) (what ``tools/randomized_seeds.py`` relies on
+    for evaluation seeds disjoint from training): rebuilt here from that stream alone."""
+    pytest.importorskip("stable_baselines3")
+    from confine_env.sb3_vec_env import ConfineSB3VecEnv, RandomizedSB3VecEnv
+
+    venv = RandomizedSB3VecEnv(5, groups=2, redraw_every=50, residual=-1)
+    assert venv.randomization == Randomization() and venv.max_followers == 10  # the default ranges
+    venv.seed(11)
+    obs = venv.reset()
+    rng = np.random.default_rng(11)
+    start = 0
+    for size in (3, 2):
+        scenario = draw_scenario(venv.base, Randomization(), rng)
+        lane_seed = int(rng.integers(0, 2**31))
+        alone = ConfineSB3VecEnv(size, scenario=scenario, observation_encoding="set", max_followers=10)
+        alone.seed(lane_seed)
+        np.testing.assert_array_equal(alone.reset(), obs[start:start + size])
+        start += size
+
+
+@pytest.mark.parametrize("name, value", [("groups", 1.5), ("groups", 0), ("groups", 6), ("redraw_every", 2.5),
+                                         ("redraw_every", 0)])
+def test_the_training_env_refuses_bad_groups_and_redraw_every(name, value):
+    pytest.importorskip("stable_baselines3")
+    from confine_env.sb3_vec_env import RandomizedSB3VecEnv
+
+    kwargs = {"groups": 2, "redraw_every": 10, name: value}
+    with pytest.raises(ValueError, match=name):
+        RandomizedSB3VecEnv(5, **kwargs)
+
+
+def test_make_sb3_vec_env_uses_eight_groups_or_one_lane_per_group():
+    pytest.importorskip("stable_baselines3")
+    from confine_env.sb3_vec_env import make_sb3_vec_env
+
+    assert len(make_sb3_vec_env(16, randomization=True).parts) == 8
+    assert [p.num_envs for p in make_sb3_vec_env(5, randomization=True).parts] == [1] * 5
+    assert [p.num_envs for p in make_sb3_vec_env(7, randomization=True, randomization_groups=3).parts] == [3, 2, 2]
+
+
 def test_the_documented_ranges_are_the_dataclass_defaults():
     import dataclasses
     from pathlib import Path

@@ -22,6 +22,14 @@ def test_wilson_interval_known_values():
     assert math.isclose(wilson_interval(0, 10)[1], 0.2775, abs_tol=1e-4)
 
 
+def test_wilson_interval_holds_the_fraction_and_stays_in_0_1():
+    for n in (1, 2, 10, 16, 100, 200, 1000):
+        for k in range(n + 1):
+            lo, hi = wilson_interval(k, n)
+            assert 0.0 <= lo <= k / n <= hi <= 1.0, (k, n, lo, hi)
+    assert wilson_interval(10, 10)[1] == 1.0 and wilson_interval(0, 200)[0] == 0.0
+
+
 def test_r50_interpolates():
     assert math.isclose(r50([0.1, 0.2, 0.3], [1.0, 0.6, 0.2]), 0.225)
     assert r50([0.1, 0.2], [1.0, 0.9]) is None
@@ -74,6 +82,25 @@ def test_cli_json():
         assert (r["ci_low"], r["ci_high"]) == pytest.approx(wilson_interval(res.successes, 16))
         assert r["r50"] == r50([0.05, 0.3], [x.fraction for x in results])
     assert rows[0]["fraction"] > rows[1]["fraction"]  # the small ball is confined more often
+
+
+def test_sweep_is_the_per_radius_estimates_and_its_progress_counts_add_up(tmp_path):
+    """``sweep`` plays each radius on the same seed (common random numbers), so its rows are the
+    single estimates; the progress callbacks count every control step of every batch, and every
+    draw decided exactly once."""
+    from confine_env.roa import plot_sweep, sweep
+
+    sc = make_scenario("case1", horizon=3.0)
+    leader = OpenLoopLeader(sc, direction=-1)
+    rows = sweep(sc, leader, [0.05, 0.6], samples=10, seed=5, batch_size=4, progress=True)
+    single = [confinement_probability(sc, leader, r, samples=10, seed=5, batch_size=4) for r in (0.05, 0.6)]
+    assert rows == single and rows[0].fraction > rows[1].fraction
+    steps, decided = [], []
+    confinement_probability(sc, leader, 0.6, samples=10, seed=5, batch_size=4, on_step=steps.append,
+                            on_decided=decided.append)
+    assert sum(steps) == math.ceil(10 / 4) * sc.max_steps and sum(decided) == 10
+    plot_sweep(rows, str(tmp_path / "roa.png"), title="case1", r50_value=0.3)
+    assert (tmp_path / "roa.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_bad_inputs():

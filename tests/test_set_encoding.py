@@ -79,6 +79,25 @@ def test_bad_encoding_options_name_the_parameter():
         gym.make(ENV_ID, max_followers=5)
     with pytest.raises(ValueError, match="observation_encoding must be one of"):
         ConfineVectorEnv(2, observation_encoding="bag")
+    with pytest.raises(ValueError, match=r"max_followers must be an integer"):
+        gym.make(ENV_ID, observation_encoding="set", max_followers=4.5)
+
+
+@pytest.mark.parametrize("n_leaders", [1, 2, 3])
+def test_set_layout_sizes_and_bounds_with_several_leaders(n_leaders):
+    """The module docstring's tables, entry by entry: the agent's 6, 4 per other leader, then 5 per
+    slot (position and velocity bounded by 10, presence by 1)."""
+    from confine_env.observations import head_size, observation_bounds, observation_size
+
+    slots, n = 4, 2
+    head = [10, 10, 10, 10, 1, 1] + [10, 10, 1, 1] * (n_leaders - 1)
+    expected = np.array(head + [10, 10, 10, 10, 1] * slots, dtype=np.float32)
+    assert head_size(n_leaders) == len(head)
+    assert observation_size(n, n_leaders, slots) == len(expected)
+    np.testing.assert_array_equal(observation_bounds(n, n_leaders, slots), expected)
+    engine = BatchEngine(make_scenario("case1", n_followers=n, n_leaders=n_leaders), 2, "set", max_followers=slots)
+    assert engine.observation_space().shape == (len(expected),)
+    assert engine.observe().shape == (2, n_leaders, len(expected))
 
 
 def test_vector_and_sb3_envs_share_the_set_layout():
@@ -151,6 +170,26 @@ def test_padding_changes_nothing():
         np.testing.assert_allclose(big.predict(_obs(head, fol, 10, rng), deterministic=True)[0], want, atol=1e-6)
 
 
+def test_the_target_velocity_gain_scales_those_two_entries_only():
+    """The extractor with gain g on observation o is the extractor with gain 1 on o with entries 2
+    and 3 multiplied by g; the gain is a setting, not a weight, so weights load across gains."""
+    torch = pytest.importorskip("torch")
+    from agents.set_features import FollowerSetExtractor
+
+    space = gym.spaces.Box(-10, 10, (6 + 5 * 4,), np.float32)
+    torch.manual_seed(0)
+    plain, gained = FollowerSetExtractor(space), FollowerSetExtractor(space, target_velocity_gain=30.0)
+    assert set(gained.state_dict()) == set(plain.state_dict())  # no saved entry for the gain
+    gained.load_state_dict(plain.state_dict())
+    rng = np.random.default_rng(3)
+    obs = torch.as_tensor(np.stack([_obs(rng.uniform(-1, 1, 6), rng.uniform(-1, 1, (3, 4)), 4) for _ in range(5)]))
+    scaled = obs.clone()
+    scaled[:, 2:4] *= 30.0
+    with torch.no_grad():
+        torch.testing.assert_close(gained(obs), plain(scaled), rtol=0, atol=0)
+        assert (gained(obs) - plain(obs)).abs().max() > 1e-3
+
+
 def test_the_extractor_refuses_an_observation_that_is_not_set_encoded():
     pytest.importorskip("torch")
     from agents.set_features import FollowerSetExtractor
@@ -185,6 +224,45 @@ def test_mixed_counts_rows_are_the_single_count_envs():
         make_sb3_vec_env(4, n_followers=[1, 2], observation_encoding="plain")
     with pytest.raises(ValueError, match="1 to num_envs=2 counts"):
         make_sb3_vec_env(2, n_followers=[1, 2, 3])
+
+
+def test_mixed_counts_env_speaks_the_vec_env_protocol_row_by_row():
+    """num_envs, the row -> part map of get_attr/set_attr/env_method (negative and out-of-range rows
+    as in DummyVecEnv), env_is_wrapped, and a one-part mix, which is that part."""
+    pytest.importorskip("stable_baselines3")
+    from confine_env.sb3_vec_env import ConcatSB3VecEnv, ConfineSB3VecEnv, make_sb3_vec_env
+
+    mixed = make_sb3_vec_env(9, n_followers=[1, 2, 3], residual=-1)
+    assert mixed.num_envs == 9 and [p.num_envs for p in mixed.parts] == [3, 3, 3]
+    counts = [s.n_followers for s in mixed.get_attr("scenario")]
+    assert counts == [1, 1, 1, 2, 2, 2, 3, 3, 3]
+    assert [s.n_followers for s in mixed.get_attr("scenario", [-1, -9, 4])] == [3, 1, 2]
+    assert mixed.get_attr("scenario", 5)[0].n_followers == 2
+    assert [e.n_followers for e in mixed.env_method("__getattribute__", "engine", indices=[8, 3])] == [3, 2]
+    assert mixed.env_is_wrapped(gym.Wrapper) == [False] * 9
+    mixed.set_attr("note", "part 2", indices=[7])
+    assert mixed.parts[2].episodes.note == "part 2" and not hasattr(mixed.parts[1].episodes, "note")
+    for bad in (9, -10):
+        with pytest.raises(IndexError, match="num_envs=9"):
+            mixed.get_attr("scenario", [bad])
+    part = mixed.parts[1]
+    for bad in (3, -4):  # a part checks its own rows too
+        with pytest.raises(IndexError, match="num_envs=3"):
+            part.get_attr("scenario", [bad])
+        with pytest.raises(IndexError, match="num_envs=3"):
+            part.set_attr("note", 1, [bad])
+    assert part.get_attr("scenario", [-3])[0].n_followers == 2
+
+    alone = ConfineSB3VecEnv(4, n_followers=2, residual=-1, observation_encoding="set", max_followers=2)
+    one = ConcatSB3VecEnv([alone])
+    assert one.num_envs == 4 and one.observation_space == alone.observation_space
+    assert one.action_space == alone.action_space
+    with pytest.raises(ValueError, match="same observation space"):  # the second part is checked too
+        ConcatSB3VecEnv([alone, alone, ConfineSB3VecEnv(1, observation_encoding="set", max_followers=3)])
+    with pytest.raises(ValueError, match="same observation space"):
+        ConcatSB3VecEnv([alone, ConfineSB3VecEnv(1, observation_encoding="set", max_followers=3)])
+    three = make_sb3_vec_env(3, n_followers=[1, 2, 3], residual=-1)  # as many counts as episodes: one each
+    assert [p.num_envs for p in three.parts] == [1, 1, 1]
 
 
 def test_a_set_model_is_evaluated_on_its_own_encoding(tmp_path):

@@ -213,6 +213,21 @@ def test_partial_reset_mask():
     assert info["t"][1] == 0.0 and info["t"][0] > 0
 
 
+def test_a_step_before_every_lane_was_reset_is_refused():
+    """Before its first reset a lane holds a placeholder state, not an episode: stepping it would
+    report nonsense (a leader at the target), so the step says what to do instead."""
+    from gymnasium.error import ResetNeeded
+
+    v = ConfineVectorEnv(num_envs=3)
+    with pytest.raises(ResetNeeded, match=r"3 of 3 lanes \(the first: \[0, 1, 2\]\) have never been reset"):
+        v.step(np.zeros((3, 2)))
+    v.reset(seed=0, options={"reset_mask": np.array([False, True, False])})
+    with pytest.raises(ResetNeeded, match=r"2 of 3 lanes \(the first: \[0, 2\]\)"):
+        v.step(np.zeros((3, 2)))
+    v.reset(seed=0)
+    v.step(np.zeros((3, 2)))
+
+
 def test_no_warnings_from_the_vector_api():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

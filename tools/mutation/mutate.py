@@ -73,7 +73,7 @@ class Target:
 TARGETS: dict[str, Target] = {
     "confine_env/observations.py": Target(
         ("tests/test_observations.py", "tests/test_observation_edges.py", "tests/test_properties.py",
-         "tests/test_env.py"),
+         "tests/test_env.py", "tests/test_set_encoding.py"),
         drop=("observations.", "engine.")),
     "confine_env/rewards.py": Target(
         ("tests/test_rewards.py", "tests/test_env.py", "tests/test_properties.py", "tests/test_open_loop.py",
@@ -127,6 +127,9 @@ EQUIVALENT: dict[str, str] = {
     "confine_env/sb3_vec_env.py | options = self._options[0] if self._options and self._options[0] else None "
     "| BOOL | or": "the condition becomes always true, so an empty options dict is passed instead of None, "
                    "which EpisodeBatch.reset treats the same",
+    "confine_env/sb3_vec_env.py | self._steps += 1 | ARITH | -=":
+        "the count is read only as self._steps % self.redraw_every == 0, and in Python -k % n == 0 exactly when "
+        "k % n == 0, so counting down redraws at the same steps",
 }
 
 
