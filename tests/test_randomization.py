@@ -102,24 +102,29 @@ def test_randomised_training_env_is_reproducible_and_truncates_at_a_redraw():
     pytest.importorskip("stable_baselines3")
     from confine_env.sb3_vec_env import make_sb3_vec_env
 
-    def run(seed):
-        venv = make_sb3_vec_env(6, randomization=True, randomization_groups=3, redraw_every=5, residual=-1)
+    def run(seed, redraw_every=5):
+        venv = make_sb3_vec_env(6, randomization=True, randomization_groups=3, redraw_every=redraw_every,
+                                residual=-1)
         venv.seed(seed)
-        out = [venv.reset()]
+        out, final = [venv.reset()], None
         rng = np.random.default_rng(0)
         for step in range(1, 8):
             obs, reward, done, infos = venv.step(rng.uniform(-1, 1, (6, 2)))
             out.append(np.column_stack([obs, reward]))
-            if step == 5:  # the redraw: every episode ends, truncated, with its last observation
+            if step == 5 and redraw_every == 5:  # the redraw: every episode ends, truncated
                 assert done.all() and all(i["TimeLimit.truncated"] for i in infos)
-                assert all(i["terminal_observation"].shape == (56,) for i in infos)
-        return out, [p.scenario for p in venv.parts]
+                final = np.stack([i["terminal_observation"] for i in infos])
+        return out, [p.scenario for p in venv.parts], final
 
-    a, scen_a = run(3)
-    b, scen_b = run(3)
-    c, _ = run(4)
+    a, scen_a, final = run(3)
+    b, scen_b, _ = run(3)
+    c, _, _ = run(4)
     assert scen_a == scen_b and all(np.array_equal(x, y) for x, y in zip(a, b))
     assert not np.array_equal(a[0], c[0])
+    # up to the redraw the env is the one that never redraws: the episodes' last observations are its
+    no_redraw, _, _ = run(3, redraw_every=1000)
+    np.testing.assert_array_equal(final, no_redraw[5][:, :-1])
+    assert not np.array_equal(a[5][:, :-1], final)  # and the step returns the new episodes' first ones
     with pytest.raises(ValueError, match="are drawn by the randomisation"):
         make_sb3_vec_env(4, randomization=True, init_radius=0.2)
 

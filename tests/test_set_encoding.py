@@ -55,6 +55,46 @@ def test_set_observation_entry_by_entry(name, n, slots):
     assert env.observation_space.contains(obs)
 
 
+@pytest.mark.parametrize("n_leaders", [1, 2])
+def test_set_slots_clip_each_entry_on_both_sides_and_leave_padding_zero(n_leaders):
+    """The compiled encoder on states far outside the bounds (both signs, every follower entry) and
+    two lanes (the second's followers within them), against the written-out layout, for each
+    agent (with two leaders the slots start after the other leader's 4 entries); pheeno's R != 1
+    and velocity_scale != 1 keep each normaliser apart."""
+    from confine_env.observations import encode_agents_into, observation_scales
+
+    sc = make_scenario("pheeno", n_followers=3)
+    slots, R, vs, vmax = 5, sc.physics.R, sc.velocity_scale, sc.leader_max_speed
+    scales = observation_scales(sc, "set", slots)
+    target = np.array([[0.3, -0.2], [0.1, 0.4]])  # (2, B)
+    big = np.array([[15.0, -12.0, 25.0, -30.0], [-40.0, 11.0, -10.5, 12.0], [0.2, 0.1, -0.3, 0.25]])
+    small = np.array([[0.5, -0.4, 0.2, -0.1], [0.0, 0.3, -0.6, 0.4], [-0.2, 0.1, 0.3, 0.0]])
+    fol = np.empty((4, 3, 2))
+    for b, table in enumerate((big, small)):
+        fol[0, :, b] = target[0, b] + R * table[:, 0]
+        fol[1, :, b] = target[1, b] + R * table[:, 1]
+        fol[2, :, b] = vs * table[:, 2]
+        fol[3, :, b] = vs * table[:, 3]
+    leader = np.array([[[2.0, 0.5], [30.0, -5.0]], [[-1.0, 0.2], [1.5, -2.0]]])[:, :n_leaders]  # (2, M, B)
+    leader_vel = np.array([[[3.0, -1.0], [-50.0, 4.0]], [[-2.0, 0.5], [1.0, 200.0]]])[:, :n_leaders]
+    target_vel = np.array([[0.1, -0.05], [0.02, 0.03]])
+    out = np.full((2, n_leaders, 6 + 4 * (n_leaders - 1) + 5 * slots), np.nan, dtype=np.float32)
+    encode_agents_into(fol, leader, leader_vel, target, target_vel, scales, out)
+
+    def seen(j, b):  # leader j's position (bound 10) and velocity (bound 1) entries
+        return [*np.clip((leader[:, j, b] - target[:, b]) / R, -10, 10), *np.clip(leader_vel[:, j, b] / vmax, -1, 1)]
+
+    for b, table in enumerate((big, small)):
+        rows = [[*np.clip(row, -10, 10), 1.0] for row in table] + [[0.0] * 5] * (slots - 3)
+        for j in range(n_leaders):
+            own = seen(j, b)
+            head = own[:2] + list(target_vel[:, b] / vmax) + own[2:]
+            others = sum((seen((j + m) % n_leaders, b) for m in range(1, n_leaders)), [])
+            want = np.array(head + others + sum(rows, []), dtype=np.float32)
+            np.testing.assert_allclose(out[b, j], want, rtol=1e-6)
+    assert np.abs(out[0, 0, -5 * slots:]).max() == 10.0
+
+
 def test_set_follower_entries_are_the_plain_ones_padded():
     sc = make_scenario("case2", n_followers=3)
     plain = BatchEngine(sc, 4)
