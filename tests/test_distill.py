@@ -48,3 +48,29 @@ def test_the_saved_student_is_a_plain_sb3_model(tmp_path):
     model = PPO.load(save, device="cpu")
     action, _ = model.predict(np.zeros(18, np.float32), deterministic=True)
     assert action.shape == (2,)
+
+
+def test_fit_regresses_the_policy_mean_on_weighted_labels():
+    """``fit`` on labels that a linear map of the states gives: the student's deterministic actions
+    come to match them (the loss it returns is theirs), and a zero weight leaves a sample out."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from baselines.distill import fit
+    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+
+    torch.set_num_threads(1)
+    model = PPO("MlpPolicy", ConfineSB3VecEnv(1), device="cpu", seed=0, policy_kwargs={"net_arch": [32]})
+    rng = np.random.default_rng(0)
+    states = rng.uniform(-1, 1, (512, 18)).astype(np.float32)
+    labels = np.tanh(states[:, :2] @ np.array([[0.8, -0.3], [0.2, 0.6]]))
+    before = np.mean(np.sum((model.predict(states, deterministic=True)[0] - labels) ** 2, axis=1))
+    loss = fit(model, states, labels, np.ones(len(states)), epochs=60, lr=3e-3, batch=64, seed=0)
+    after = np.mean(np.sum((model.predict(states, deterministic=True)[0] - labels) ** 2, axis=1))
+    assert after < 0.05 * before and after < 2e-3 and loss == pytest.approx(after, rel=0.5, abs=1e-3)
+    far = labels.copy()
+    far[:256] = -labels[:256]  # contradicting labels with zero weight: ignored
+    weights = np.r_[np.zeros(256), np.ones(256)]
+    fit(model, states, far, weights, epochs=20, lr=3e-3, batch=64, seed=0)
+    kept = np.mean(np.sum((model.predict(states[:256], deterministic=True)[0] - labels[:256]) ** 2, axis=1))
+    assert kept < 5e-3

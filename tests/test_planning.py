@@ -227,6 +227,12 @@ def test_mppi_averages_the_candidates(residual_scenario, model):
         plans[temperature] = planner._plan(engine, np.arange(3))
         engine.restore(snap)
     best, mppi = plans[0.0], plans[0.05]
-    assert all(any(np.array_equal(best[b], eps[b, k]) for k in range(6)) for b in range(3))  # one candidate
-    assert np.all(np.abs(mppi) <= np.abs(eps).max(axis=(1, 2)).max() + 1e-12)
+    # the candidates' costs, rolled out here from the same state: the cheapest is the plan at
+    # temperature 0, and their exp(-(c - c_min) / T) average the plan at T = 0.05
+    cost = planner._rollout(engine.snapshot(np.arange(3)), eps).total.reshape(3, 6)
+    period = planner.options.period
+    np.testing.assert_array_equal(best, eps[np.arange(3), cost.argmin(axis=1), :period])
+    weights = np.exp(-(cost - cost.min(axis=1, keepdims=True)) / 0.05)
+    weights /= weights.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(mppi, np.einsum("nk,nk...->n...", weights, eps[:, :, :period]), rtol=1e-12, atol=1e-15)
     assert not np.allclose(mppi, best)  # an average, not one candidate
