@@ -39,9 +39,8 @@ class _CheckedRows:
     num_envs: int
 
     def _get_indices(self, indices) -> list[int]:
-        rows = range(self.num_envs) if indices is None else [indices] if isinstance(indices, int) else indices
         out = []
-        for i in rows:
+        for i in super()._get_indices(indices):  # SB3's reading of None / an int / a list
             if not -self.num_envs <= int(i) < self.num_envs:
                 raise IndexError(f"row index {i} is out of range for a VecEnv of num_envs={self.num_envs} rows")
             out.append(int(i) % self.num_envs)
