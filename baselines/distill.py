@@ -16,7 +16,9 @@ evaluation seed 2,000,000) and the best one is kept.
 
 Interrupt-safe: each iteration's data, student and score are written to ``--out`` before the
 next begins, and a rerun with the same ``--out`` resumes after the last finished iteration.
-Training draws come from ``numpy.random.default_rng([seed, iteration, group])``.
+Each radius group's draws and its teacher's perturbations come from ``[seed, iteration, group]``
+alone, so ``--workers`` processes, which collect the groups side by side, change the wall time and
+nothing else.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import shutil  # noqa: E402
 import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -38,21 +41,19 @@ TEACHER_BASE = os.path.join("baselines", "models", "ppo_case1.zip")
 TEACHER_OPTIONS = ["noise=constant"]
 
 
-def collect(scenario, teacher, student, lanes_per_radius: int, radii: list[float], seed: int, iteration: int,
+def collect(scenario, teacher, student, lanes: int, radius: float, rng: np.random.Generator,
             use_teacher: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """States ``(n, D)`` the acting policy visits while confined, the teacher's actions ``(n, 2)``
-    and whether the teacher's action differs from its base policy's there ``(n,)``."""
+    """One group of ``lanes`` episodes from the ball of ``radius``, drawn from ``rng``: the states
+    ``(n, D)`` the acting policy (the student, or the teacher if ``use_teacher``) visits while
+    confined, the teacher's actions ``(n, 2)`` and whether the teacher's action differs from its
+    base policy's there ``(n,)``."""
     from confine_env.engine import BatchEngine
 
-    n = lanes_per_radius * len(radii)
-    engine = BatchEngine(scenario, n)
-    for g, radius in enumerate(radii):
-        rng = np.random.default_rng([seed, iteration, g])
-        lanes = np.arange(g * lanes_per_radius, (g + 1) * lanes_per_radius)
-        engine.reset(lanes, [rng] * lanes_per_radius, {"init_radius": radius})
+    engine = BatchEngine(scenario, lanes)
+    engine.reset(np.arange(lanes), [rng] * lanes, {"init_radius": radius})
     alive = engine.confined.copy()
     states, labels, corrected, state = [], [], [], None
-    start = np.ones(n, dtype=bool)
+    start = np.ones(lanes, dtype=bool)
     for _ in range(scenario.max_steps):
         obs = engine.observe()[:, 0]
         teacher.bind(engine, alive)
@@ -70,10 +71,59 @@ def collect(scenario, teacher, student, lanes_per_radius: int, radii: list[float
     return np.concatenate(states), np.concatenate(labels).astype(np.float32), np.concatenate(corrected)
 
 
+@dataclass(frozen=True)
+class GroupJob:
+    """One radius group of an iteration's collection: everything a worker process needs."""
+
+    scenario: object
+    student: str  # the student's weights (.zip); in expert iteration the teacher plans around it too
+    teacher_base: str | None  # the fixed model a base teacher plans around; None: expert iteration
+    options: dict
+    lanes: int
+    radius: float
+    seed: int
+    iteration: int
+    group: int
+    use_teacher: bool
+
+
+def run_group(job: GroupJob) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`collect` for one :class:`GroupJob`. Its draws and its teacher's perturbations come
+    from ``[seed, iteration, group]`` alone, so a group's data do not depend on the other groups
+    or on how many processes share them."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.numpy_policy import NumpyMlpPolicy
+    from agents.planning import PlanningLeader
+    from agents.sb3 import SB3Policy, load_sb3_policy
+
+    torch.set_num_threads(1)
+    model = PPO.load(job.student, device="cpu")
+    base = SB3Policy(model) if job.teacher_base is None else load_sb3_policy(job.teacher_base)
+    key = [job.seed, job.iteration, job.group]
+    planner_seed = int(np.random.SeedSequence(key + [1]).generate_state(1)[0])
+    teacher = PlanningLeader(base, job.scenario, seed=planner_seed, **job.options)
+    return collect(job.scenario, teacher, NumpyMlpPolicy.from_sb3(model), job.lanes, job.radius,
+                   np.random.default_rng(key), job.use_teacher)
+
+
 def fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, epochs: int, lr: float, batch: int,
-        seed: int) -> float:
-    """Regress the policy's mean action on ``labels``, sample ``i`` weighted by ``weights[i]``;
-    returns the last epoch's weighted mean loss."""
+        seed: int, threads: int = 1) -> float:
+    """Regress the policy's mean action on ``labels``, sample ``i`` weighted by ``weights[i]``, on
+    ``threads`` torch threads; returns the last epoch's weighted mean loss."""
+    import torch
+
+    saved = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        return _fit(model, states, labels, weights, epochs, lr, batch, seed)
+    finally:
+        torch.set_num_threads(saved)
+
+
+def _fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, epochs: int, lr: float, batch: int,
+         seed: int) -> float:
     import torch
 
     torch.manual_seed(seed)
@@ -112,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="the planner corrects the current student (expert iteration) or the fixed --teacher-base")
     p.add_argument("--teacher-base", default=TEACHER_BASE, help="the model a --teacher base planner corrects")
     p.add_argument("--student", default=TEACHER_BASE, help="initial student weights (an SB3 PPO model)")
-    p.add_argument("--iterations", type=int, default=44)
+    p.add_argument("--iterations", type=int, default=72)
     p.add_argument("--lanes-per-radius", type=int, default=128)
     p.add_argument("--radii", type=float, nargs="+", default=[0.3, 0.4, 0.5, 0.6, 0.7, 0.8])
     p.add_argument("--horizon", type=float, default=20.0, help="episode length of the collection runs [time]")
@@ -121,7 +171,12 @@ def main(argv: list[str] | None = None) -> int:
                    help="fit on the data of the last WINDOW iterations only (0: all of them, DAgger's aggregate)")
     p.add_argument("--lr", type=float, default=3e-4)
     p.add_argument("--batch", type=int, default=4096)
+    p.add_argument("--fit-threads", type=int, default=2,
+                   help="torch threads of the regression: 2 is 1.6x faster on an idle 2-core machine, "
+                        "about 12x slower with the other core busy")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=2,
+                   help="processes that collect the radius groups (the data do not depend on it)")
     p.add_argument("--planner", action="append", metavar="KEY=VALUE", default=None,
                    help="the teacher's planner options (default: " + " ".join(TEACHER_OPTIONS) + ")")
     p.add_argument("--correction-weight", type=float, default=0.0,
@@ -136,9 +191,8 @@ def main(argv: list[str] | None = None) -> int:
     import torch
     from stable_baselines3 import PPO
 
-    from agents.numpy_policy import NumpyMlpPolicy
-    from agents.planning import PlanningLeader, parse_planner_options
-    from agents.sb3 import SB3Policy, load_sb3_policy, model_env_kwargs
+    from agents.planning import parse_planner_options
+    from agents.sb3 import model_env_kwargs
     from confine_env.scenarios import make_scenario
 
     torch.set_num_threads(1)
@@ -147,19 +201,36 @@ def main(argv: list[str] | None = None) -> int:
     scenario = make_scenario("case1", **env_kwargs, horizon=args.horizon)
     full = make_scenario("case1", **env_kwargs)
     options = parse_planner_options(TEACHER_OPTIONS if args.planner is None else args.planner)
-    teacher = PlanningLeader(load_sb3_policy(args.teacher_base), scenario, seed=args.seed, **options)
     log_path = os.path.join(args.out, "log.jsonl")
     log = [json.loads(line) for line in open(log_path)] if os.path.exists(log_path) else []
     model = PPO.load(args.student if not log else os.path.join(args.out, f"student_{len(log) - 1}.zip"), device="cpu")
     data = [np.load(os.path.join(args.out, f"data_{i}.npz")) for i in range(len(log))]
     states, labels, corrected = [d["states"] for d in data], [d["labels"] for d in data], [d["corrected"] for d in data]
     begin = time.time() - (log[-1]["elapsed_s"] if log else 0.0)
+    pool = _Pool(args.workers)
+    try:
+        _iterate(args, model, scenario, full, options, log, log_path, states, labels, corrected, begin, pool)
+    finally:
+        pool.close()
+    # over a longer --out log, the first --iterations only: what a run of that length would select
+    best = max(range(min(len(log), args.iterations)), key=lambda i: log[i]["selection"])
+    print(f"selected iteration {best}: selection score {log[best]['selection']:.3f}")
+    if args.save:
+        shutil.copy(os.path.join(args.out, f"student_{best}.zip"), args.save)
+        _write_config(os.path.splitext(args.save)[0] + ".config.yml", env_kwargs, args, log[best])
+    return 0
+
+
+def _iterate(args, model, scenario, full, options, log, log_path, states, labels, corrected, begin, pool) -> None:
+    """The iterations after the last finished one: collect, fit, save, score, log."""
     for it in range(len(log), args.iterations):
         t0 = time.time()
-        if args.teacher == "student":  # expert iteration: the planner corrects the student it teaches
-            teacher = PlanningLeader(SB3Policy(model), scenario, seed=args.seed + it, **options)
-        s, a, c = collect(scenario, teacher, NumpyMlpPolicy.from_sb3(model), args.lanes_per_radius, args.radii,
-                          args.seed, it, use_teacher=it == 0)
+        current = args.student if it == 0 else os.path.join(args.out, f"student_{it - 1}.zip")
+        jobs = [GroupJob(scenario, current, args.teacher_base if args.teacher == "base" else None, options,
+                         args.lanes_per_radius, radius, args.seed, it, g, it == 0)
+                for g, radius in enumerate(args.radii)]
+        parts = pool.map(run_group, jobs)
+        s, a, c = (np.concatenate([part[i] for part in parts]) for i in range(3))
         np.savez(os.path.join(args.out, f"data_{it}.npz"), states=s, labels=a, corrected=c)
         states.append(s)
         labels.append(a)
@@ -168,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
         recent = slice(-args.window if args.window else None, None)
         weights = 1.0 + args.correction_weight * np.concatenate(corrected[recent])
         loss = fit(model, np.concatenate(states[recent]), np.concatenate(labels[recent]), weights, args.epochs,
-                   args.lr, args.batch, args.seed + it)
+                   args.lr, args.batch, args.seed + it, args.fit_threads)
         path = os.path.join(args.out, f"student_{it}.zip")
         model.save(path)
         t2 = time.time()
@@ -180,12 +251,25 @@ def main(argv: list[str] | None = None) -> int:
         with open(log_path, "a") as f:
             f.write(json.dumps(row) + "\n")
         print(json.dumps(row), flush=True)
-    best = max(range(len(log)), key=lambda i: log[i]["selection"])
-    print(f"selected iteration {best}: selection score {log[best]['selection']:.3f}")
-    if args.save:
-        shutil.copy(os.path.join(args.out, f"student_{best}.zip"), args.save)
-        _write_config(os.path.splitext(args.save)[0] + ".config.yml", env_kwargs, args, log[best])
-    return 0
+
+
+class _Pool:
+    """``map`` in this process (one worker) or over spawned worker processes kept for the run."""
+
+    def __init__(self, workers: int):
+        self.executor = None
+        if workers > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def map(self, fn, jobs: list) -> list:
+        return list(map(fn, jobs) if self.executor is None else self.executor.map(fn, jobs))
+
+    def close(self) -> None:
+        if self.executor is not None:
+            self.executor.shutdown()
 
 
 def _write_config(path: str, env_kwargs: dict, args: argparse.Namespace, selected: dict) -> None:

@@ -12,8 +12,9 @@ pytest.importorskip("stable_baselines3")
 
 from baselines.distill import main  # noqa: E402
 
-TINY = ["--lanes-per-radius", "2", "--radii", "0.3", "0.6", "--horizon", "1.0", "--epochs", "1", "--window", "0",
-        "--selection-samples", "4", "--planner", "candidates=4", "--planner", "horizon=0.4"]
+TINY = ["--workers", "1", "--fit-threads", "1", "--lanes-per-radius", "2", "--radii", "0.3", "0.6", "--horizon", "1.0",
+        "--epochs", "1", "--window", "0", "--selection-samples", "4", "--planner", "candidates=4",
+        "--planner", "horizon=0.4"]
 
 
 def _log(out):
@@ -74,3 +75,51 @@ def test_fit_regresses_the_policy_mean_on_weighted_labels():
     fit(model, states, far, weights, epochs=20, lr=3e-3, batch=64, seed=0)
     kept = np.mean(np.sum((model.predict(states[:256], deterministic=True)[0] - labels[:256]) ** 2, axis=1))
     assert kept < 5e-3
+
+
+def test_a_shorter_rerun_selects_within_its_own_iterations(tmp_path):
+    """``--iterations K`` over a longer ``--out`` log is the K-iteration run: it selects among the
+    first K iterations (a run cut to fit a wall-time budget ships what that run would have)."""
+    import yaml
+
+    out, save = str(tmp_path / "run"), str(tmp_path / "student.zip")
+    assert main(TINY + ["--iterations", "2", "--out", out]) == 0
+    log = _log(out)
+    log[1]["selection"] = 1.0  # iteration 1 now wins outright, but a 1-iteration run never had it
+    with open(os.path.join(out, "log.jsonl"), "w") as f:
+        f.write("".join(json.dumps(row) + "\n" for row in log))
+    assert main(TINY + ["--iterations", "1", "--out", out, "--save", save]) == 0
+    with open(str(tmp_path / "student.config.yml")) as f:
+        assert yaml.safe_load(f)["selected"]["iteration"] == 0
+    assert main(TINY + ["--iterations", "2", "--out", out, "--save", save]) == 0
+    with open(str(tmp_path / "student.config.yml")) as f:
+        assert yaml.safe_load(f)["selected"]["iteration"] == 1
+
+
+def test_fit_runs_on_its_threads_and_restores_the_count(monkeypatch):
+    import torch
+
+    import baselines.distill as distill
+
+    seen = []
+    monkeypatch.setattr(distill, "_fit", lambda *args: seen.append(torch.get_num_threads()) or 0.0)
+    torch.set_num_threads(1)
+    distill.fit(None, np.zeros((4, 18)), np.zeros((4, 2)), np.ones(4), 1, 1e-3, 4, 0, threads=2)
+    assert seen == [2] and torch.get_num_threads() == 1
+
+
+def test_worker_processes_collect_the_same_data(tmp_path):
+    """Each radius group draws from its own ``[seed, iteration, group]``: two worker processes give
+    the data, students and scores of one."""
+    runs = {}
+    for workers in ("1", "2"):
+        out = str(tmp_path / f"w{workers}")
+        assert main(TINY + ["--iterations", "2", "--workers", workers, "--out", out]) == 0
+        runs[workers] = (out, _log(out))
+    (out1, log1), (out2, log2) = runs["1"], runs["2"]
+    for key in ("samples", "corrected", "loss", "selection"):
+        assert [row[key] for row in log1] == [row[key] for row in log2]
+    for it in range(2):
+        a, b = np.load(os.path.join(out1, f"data_{it}.npz")), np.load(os.path.join(out2, f"data_{it}.npz"))
+        for name in ("states", "labels", "corrected"):
+            np.testing.assert_array_equal(a[name], b[name])

@@ -8,7 +8,7 @@ distill:
   teacher: student
   teacher_base: baselines/models/ppo_case1.zip
   student: baselines/models/ppo_case1.zip
-  iterations: 44
+  iterations: 72
   lanes_per_radius: 128
   radii:
   - 0.3
@@ -22,19 +22,21 @@ distill:
   window: 4
   lr: 0.0003
   batch: 4096
+  fit_threads: 2
   seed: 0
+  workers: 2
   planner: null
   correction_weight: 0.0
   selection_seed: 4000000
   selection_samples: 400
   selection_radius: 0.5
 selected:
-  iteration: 43
-  samples: 15608109
-  corrected: 0.1638097202476102
-  loss: 0.014435178547820683
-  selection: 0.5525
-  collect_s: 32.857295989990234
-  fit_s: 29.536528825759888
-  select_s: 2.8161873817443848
-  elapsed_s: 2998.1557109355927
+  iteration: 62
+  samples: 23831424
+  corrected: 0.11466509142000485
+  loss: 0.012015918681967896
+  selection: 0.6325
+  collect_s: 18.850130319595337
+  fit_s: 26.283525705337524
+  select_s: 2.869426727294922
+  elapsed_s: 3160.069893836975
