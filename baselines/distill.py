@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--batch", type=int, default=4096)
     p.add_argument("--fit-threads", type=int, default=2,
                    help="torch threads of the regression: 2 is 1.6x faster on an idle 2-core machine, "
-                        "about 12x slower with the other core busy")
+                        "about 50x slower with the other core busy")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2,
                    help="processes that collect the radius groups (the data do not depend on it)")
