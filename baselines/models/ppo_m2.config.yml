@@ -1,9 +1,10 @@
 algo: ppo
 seed: 0
 env_id: confine_env/Confine-v0
+recipe: null
 hyperparams:
   n_envs: 64
-  n_timesteps: 16000000
+  n_timesteps: 24000000
   policy: MlpPolicy
   n_steps: 256
   batch_size: 4096
@@ -18,7 +19,7 @@ hyperparams:
     residual: -1
     residual_scale: 0.5
     horizon: 30.0
-    init_radius: 0.3
+    init_radius: 0.35
     terminate_on_violation: true
     tracking_penalty: 0.5
     n_leaders: 2
