@@ -105,7 +105,8 @@ def _last_checkpoint(run_dir: str) -> tuple[str, int] | None:
 def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs: int | None = None,
           run_dir: str | None = None, env_kwargs: dict | None = None, resume: str | None = None,
           eval_episodes: int = 16, checkpoint_every: int = 200_000, progress: bool = True,
-          command: str | None = None, hyperparams: dict | None = None, recipe: str | None = None) -> str:
+          command: str | None = None, hyperparams: dict | None = None, recipe: str | None = None,
+          init_from: str | None = None) -> str:
     """Train and return the run folder. See the module docstring."""
     import torch
     from stable_baselines3 import PPO, SAC
@@ -130,7 +131,7 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
         scenario = hp["env_kwargs"].get("scenario", "case1")
         run_dir = run_dir or os.path.join("runs", f"{algo}_{recipe or scenario}_s{seed}")
         config = {"algo": algo, "seed": seed, "env_id": ENV_ID, "recipe": recipe, "hyperparams": hp,
-                  "eval_episodes": eval_episodes, "checkpoint_every": checkpoint_every}
+                  "eval_episodes": eval_episodes, "checkpoint_every": checkpoint_every, "init_from": init_from}
         os.makedirs(run_dir, exist_ok=True)
         with open(os.path.join(run_dir, "config.yml"), "w") as f:
             yaml.safe_dump(config, f, sort_keys=False)
@@ -168,6 +169,14 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     else:
         model = cls(policy, venv, seed=seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs,
                     tensorboard_log=os.path.join(run_dir, "tb"), **hp)
+        if config.get("init_from"):
+            if cls is not PPO:
+                raise ValueError("init_from works with algo='ppo' only")
+            from baselines.warm_start import OWN, PER_ENTITY, load_policy_weights
+
+            n_leaders = int(env_kw.get("n_leaders", 1))
+            n_followers = (venv.observation_space.shape[0] - OWN - PER_ENTITY * (n_leaders - 1)) // PER_ENTITY
+            load_policy_weights(model.policy, config["init_from"], n_leaders, n_followers)
         done = 0
     if done >= total:
         print(f"{run_dir}: already trained for {done} >= {total} steps")
@@ -216,6 +225,8 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE")
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE", help="override the yml's values")
     p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a run from its last checkpoint")
+    p.add_argument("--init-from", default=None, metavar="MODEL",
+                   help="start from a PPO model's policy weights (one with fewer leaders too: baselines.warm_start)")
     p.add_argument("--eval-episodes", type=int, default=16)
     p.add_argument("--checkpoint-every", type=int, default=200_000, help="environment steps between checkpoints")
     p.add_argument("--no-progress", action="store_true")
@@ -229,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
                         args.run_dir, _parse_kv(args.env_kwargs), args.resume, args.eval_episodes,
                         args.checkpoint_every, not args.no_progress,
                         command=shlex.join(["confine", "train", *(sys.argv[1:] if argv is None else argv)]),
-                        hyperparams=_parse_kv(args.hyperparams), recipe=args.recipe)
+                        hyperparams=_parse_kv(args.hyperparams), recipe=args.recipe, init_from=args.init_from)
     except KeyboardInterrupt:
         return 130
     print(f"run folder: {run_dir}")

@@ -56,7 +56,8 @@ class ConfineEnv(RenderingMixin, gym.Env):
     ## Rewards
     Per step, with ``d_i`` the follower-target distances after the step:
     ``r = mean_i 1[d_i < R] - outside_penalty * mean_i min(max(0, d_i/R - 1), escape_factor - 1)
-    - tracking_penalty * mean_i min(d_i/R, escape_factor) - keepout_penalty * cost``.
+    - tracking_penalty * mean_i min(d_i/R, escape_factor) - keepout_penalty * cost
+    - leash_penalty * min(max(0, e/R - leash_factor), 1)``, with ``e`` the leader-target distance.
     ``info["cost"]`` is 1 when the leader came closer than R to the
     target at any time during the step (exact on the step's chord), else 0: the constrained-RL
     convention. ``keepout_penalty`` defaults to 0.

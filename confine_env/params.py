@@ -185,6 +185,11 @@ class RewardOptions:
         outside_penalty: reward weight on ``max(0, d_i / R - 1)``, averaged over followers [-].
         keepout_penalty: reward weight on the leader's keep-out cost [-].
         tracking_penalty: reward weight on the mean follower-target distance / R (dense shaping) [-].
+        leash_factor: leaders farther than ``leash_factor * R`` from the target pay ``leash_penalty``
+            (a training option; ``inf``, the default, is no leash) [-].
+        leash_penalty: reward weight on ``min(max(0, e_j / R - leash_factor), 1)``, averaged over the
+            leaders, with ``e_j`` leader j's distance to the target: a leader that flees the followers
+            pays for it (shaping for training; the Definition has no such bound) [-].
         terminate_on_violation: end the episode as soon as the Definition is violated (a follower
             at R or beyond, or the leader inside R), so that the return measures confinement time.
         terminate_on_keepout: with ``terminate_on_violation``, whether the leader's keep-out
@@ -197,6 +202,8 @@ class RewardOptions:
     outside_penalty: float = 1.0
     keepout_penalty: float = 0.0
     tracking_penalty: float = 0.0
+    leash_factor: float = math.inf
+    leash_penalty: float = 0.0
     terminate_on_violation: bool = False
     terminate_on_keepout: bool = True
 
@@ -205,6 +212,9 @@ class RewardOptions:
         check_range("outside_penalty", self.outside_penalty, 0.0, None)
         check_range("keepout_penalty", self.keepout_penalty, 0.0, None)
         check_range("tracking_penalty", self.tracking_penalty, 0.0, None)
+        if self.leash_factor != math.inf:  # inf: no leash
+            check_range("leash_factor (or inf)", self.leash_factor, 0.0, None, low_open=True)
+        check_range("leash_penalty", self.leash_penalty, 0.0, None)
         for name in ("terminate_on_violation", "terminate_on_keepout"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")

@@ -4,9 +4,11 @@ Definition (R-confinement): every follower strictly within R of ``gamma(t/T)`` a
 least R from it, for all t. The reward per step is
 
 ``r = (1/N) sum_i 1[d_i < R] - outside_penalty (1/N) sum_i min(max(0, d_i/R - 1), escape_factor - 1)
-- tracking_penalty (1/N) sum_i min(d_i/R, escape_factor) - keepout_penalty c``
+- tracking_penalty (1/N) sum_i min(d_i/R, escape_factor) - keepout_penalty c
+- leash_penalty (1/M) sum_j min(max(0, e_j/R - leash_factor), 1)``
 
-with ``d_i`` the follower-target distances at the end of the step. The cap on the outside term
+with ``d_i`` the follower-target and ``e_j`` the leader-target distances at the end of the step
+(the last term is off by default: ``leash_factor = inf``). The cap on the outside term
 is its value at the escape radius, so the reward stays bounded even in the step where a follower
 escapes. The keep-out cost ``c`` is 1 when the leader came closer than R to the target at any
 time during the step, else 0. During a step the leader moves on a straight chord; the target is
@@ -33,6 +35,8 @@ class RewardParams(NamedTuple):
     keepout_penalty: float
     escape_factor: float
     tracking_penalty: float
+    leash_factor: float
+    leash_penalty: float
     terminate_on_violation: bool
     terminate_on_keepout: bool
 
@@ -41,7 +45,8 @@ def reward_params(scenario) -> RewardParams:
     """:class:`RewardParams` of a :class:`~confine_env.params.Scenario`."""
     r = scenario.reward
     return RewardParams(float(scenario.physics.R), float(r.outside_penalty), float(r.keepout_penalty),
-                        float(r.escape_factor), float(r.tracking_penalty), bool(r.terminate_on_violation),
+                        float(r.escape_factor), float(r.tracking_penalty), float(r.leash_factor),
+                        float(r.leash_penalty), bool(r.terminate_on_violation),
                         bool(r.terminate_on_keepout))
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
@@ -94,16 +99,20 @@ def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, esca
             if not (d <= r_escape):  # also catches a NaN distance
                 far = True
         lead = np.inf
+        leash = 0.0
         for j in range(leader.shape[1]):
-            dj = closest_approach(rel0[0, j, b], rel0[1, j, b], leader[0, j, b] - target[0, b],
-                                  leader[1, j, b] - target[1, b])
+            ex = leader[0, j, b] - target[0, b]
+            ey = leader[1, j, b] - target[1, b]
+            dj = closest_approach(rel0[0, j, b], rel0[1, j, b], ex, ey)
             leader_cost[j, b] = 1.0 if dj < R else 0.0
             lead = min(lead, dj)
+            if params.leash_penalty > 0.0:
+                leash += min(max(0.0, math.sqrt(ex * ex + ey * ey) / R - params.leash_factor), 1.0)
         leader_distance[b] = lead
         c = 1.0 if lead < R else 0.0
         cost[b] = c
         reward[b] = ((inside - params.outside_penalty * outside - params.tracking_penalty * tracking) / N
-                     - params.keepout_penalty * c)
+                     - params.keepout_penalty * c - params.leash_penalty * leash / leader.shape[1])
         confined[b] = confined[b] and inside == N and c == 0.0
         escaped[b] = far
         some_outside[b] = inside < N

@@ -122,7 +122,9 @@ def _run_batch(engine: BatchEngine, policy, on_step, on_decided=None) -> int:
     for k in range(steps):
         if not alive.any():
             break
-        if k % 64 == 63 and alive.mean() < 0.5:  # drop decided draws from the batch
+        # drop decided draws from the batch: a failed draw's close passes would keep costing
+        # substeps (with the 0.5 threshold this had, a quarter of a Case 1 estimate's work)
+        if k % 64 == 63 and not alive.all():
             keep = np.flatnonzero(alive)
             engine = engine.take(keep)
             obs = obs[keep]

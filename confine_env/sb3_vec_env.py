@@ -127,7 +127,7 @@ class ConfineSB3VecEnv(_CheckedRows, VecEnv):
 class ConcatSB3VecEnv(_CheckedRows, VecEnv):
     """Several :class:`ConfineSB3VecEnv` side by side as one SB3 ``VecEnv``: the rows of the first,
     then those of the second, and so on. Its use is training one policy on several follower
-    counts at once: with ``observation_encoding="set"`` and a common ``max_followers`` every part
+    counts (or initial balls) at once: with ``observation_encoding="set"`` and a common ``max_followers`` every part
     has the same observation space (:func:`make_sb3_vec_env` builds it from a list of counts).
 
     ``seed(s)`` seeds row i with ``s + i`` across the parts, as for a single ``ConfineSB3VecEnv``.
@@ -268,7 +268,9 @@ def make_sb3_vec_env(num_envs: int = 1, n_followers: int | list[int] | None = No
     """A :class:`ConfineSB3VecEnv`; with a list ``n_followers=[1, 3, 5, 10]``, a
     :class:`ConcatSB3VecEnv` with ``num_envs`` episodes split as evenly as possible over those
     counts (the first parts take the remainder), set-encoded with ``max_followers`` (default
-    the largest count); with ``randomization=`` (``True`` or a dict of
+    the largest count); with a list ``init_radius=[0.1, 0.2, 0.4]``, likewise a
+    :class:`ConcatSB3VecEnv` with the episodes split over those initial balls (a mixture of start
+    difficulties, for training); with ``randomization=`` (``True`` or a dict of
     :class:`~confine_env.randomization.Randomization` fields), a :class:`RandomizedSB3VecEnv`
     (``randomization_groups``, at most ``num_envs``, and ``redraw_every`` are its ``groups`` and
     ``redraw_every``)."""
@@ -278,6 +280,18 @@ def make_sb3_vec_env(num_envs: int = 1, n_followers: int | list[int] | None = No
                              "[low, high]} instead of n_followers")
         groups = min(int(kwargs.pop("randomization_groups", 8)), int(num_envs))  # a small env: one lane per group
         return RandomizedSB3VecEnv(num_envs, groups=groups, **kwargs)
+    radii = kwargs.get("init_radius")
+    if isinstance(radii, (list, tuple)):
+        if isinstance(n_followers, (list, tuple)):
+            raise ValueError("init_radius and n_followers cannot both be lists")
+        radii = [float(r) for r in radii]
+        if not radii or num_envs < len(radii):
+            raise ValueError(f"init_radius as a list needs 1 to num_envs={num_envs} radii, "
+                             f"got {kwargs['init_radius']!r}")
+        extra = {} if n_followers is None else {"n_followers": n_followers}
+        rest = {k: v for k, v in kwargs.items() if k != "init_radius"}
+        return ConcatSB3VecEnv([ConfineSB3VecEnv(size, init_radius=r, **extra, **rest)
+                                for size, r in zip(_even_split(num_envs, len(radii)), radii)])
     if not isinstance(n_followers, (list, tuple)):
         extra = {} if n_followers is None else {"n_followers": n_followers}
         return ConfineSB3VecEnv(num_envs, **extra, **kwargs)

@@ -69,3 +69,29 @@ def test_planner_options_without_a_planning_policy_are_an_error():
 
     with pytest.raises(ValueError, match="no policy spec plans"):
         evaluate(["open_loop"], episodes=2, out=None, planner={"horizon": 6.0})
+
+
+def test_finished_lanes_rest_while_the_batch_plays_on(monkeypatch):
+    """A lane whose episode has ended restarts from rest at the target with its policy restarted
+    (the open loop's step count too), so it costs a few substeps per step. Before, it restarted from
+    a fresh draw with the open loop still counting from the old episode: its leaders dived through
+    the followers again and again, some 200 substeps per step, and the phased M = 3 evaluation from
+    the 0.4 ball took minutes instead of seconds (with the same results)."""
+    from confine_env.episodes import EpisodeBatch
+
+    counts, ended = [], []
+    step = EpisodeBatch.step
+
+    def counting_step(self, actions):
+        out = step(self, actions)
+        counts.append(self.engine.substeps.copy())
+        ended.append(out.terminated | out.truncated)
+        return out
+
+    monkeypatch.setattr(EpisodeBatch, "step", counting_step)
+    kwargs = {"scenario": "case1", "horizon": 5.0, "n_leaders": 3, "init_radius": 0.4}
+    per, _, _ = run_episodes("open_loop:cw", kwargs, episodes=20, seed=10_000)
+    counts, ended = np.array(counts), np.array(ended)
+    after_end = np.cumsum(ended, axis=0) - ended > 0  # steps after each lane's first end
+    assert after_end.sum() > 500, after_end.sum()  # most lanes end early (the phased three confine 2% from 0.4)
+    assert counts[after_end].mean() < 10, counts[after_end].mean()

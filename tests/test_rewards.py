@@ -197,3 +197,22 @@ def test_a_leader_that_stands_still_is_measured_at_its_position():
         at = np.array([[x], [0.0]])
         out = outcome(_fol([[0.0, 0.2]]), at, at, target, sc)
         assert out["leader_distance"][0] == x and out["cost"][0] == cost and out["leader_cost"][0, 0] == cost
+
+
+def test_leash_penalty_charges_each_leader_beyond_the_leash_by_its_excess_capped_at_one():
+    """Three leaders at 1.5, 2.8 and 9 R with the leash at 2.5 R: excesses 0, 0.3 and 1 (capped),
+    averaged over the leaders; the keep-out cost and the Definition do not see the leash."""
+    sc = make_scenario("case1", leash_factor=2.5, leash_penalty=2.0, R=2.0)
+    target = np.array([[1.0], [-1.0]])
+    ends = np.array([[[1.0 + 3.0], [1.0], [1.0 + 18.0 * 0.6]], [[-1.0], [-1.0 + 5.6], [-1.0 + 18.0 * 0.8]]])
+    out = outcome(_fol([[1.0, -0.5]]), ends - target[:, None], ends, target, sc)
+    assert out["reward"][0] == pytest.approx(1.0 - 2.0 * (0.0 + 0.3 + 1.0) / 3, rel=1e-12)
+    assert out["cost"][0] == 0.0 and out["confined"][0]
+    off = outcome(_fol([[1.0, -0.5]]), ends - target[:, None], ends, target, make_scenario("case1", R=2.0))
+    assert off["reward"][0] == 1.0  # the default: no leash
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
+def test_leash_factor_range_is_named(bad):
+    with pytest.raises(ValueError, match="leash_factor"):
+        make_scenario("case1", leash_factor=bad)

@@ -162,3 +162,23 @@ def test_get_attr_reads_the_episode_batch():
     assert venv.get_attr("render_mode", [0, 2]) == [None, None]
     venv.set_attr("marker", 5)
     assert venv.get_attr("marker", [1]) == [5]
+
+
+def test_a_list_of_initial_balls_splits_the_episodes_and_keeps_row_seeding():
+    """``init_radius=[...]``: episodes split over the balls in order (the first parts take the
+    remainder); a part whose rows start at row s seeds its episode b with ``seed + s + b``, as it
+    would alone, so the seeds stay distinct and each episode starts as alone with its ball."""
+    from confine_env.sb3_vec_env import ConcatSB3VecEnv, make_sb3_vec_env
+
+    venv = make_sb3_vec_env(5, init_radius=[0.0, 0.3], n_leaders=2)
+    assert isinstance(venv, ConcatSB3VecEnv) and [p.n_episodes for p in venv.parts] == [3, 2]
+    venv.seed(40)
+    obs = venv.reset().reshape(5, 2, -1)
+    for lane, (radius, seed) in enumerate([(0.0, 40), (0.0, 41), (0.0, 42), (0.3, 46), (0.3, 47)]):
+        alone = ConfineSB3VecEnv(num_envs=1, n_leaders=2, init_radius=radius)
+        alone.seed(seed)  # the second part's rows start at row 6
+        np.testing.assert_array_equal(obs[lane], alone.reset().reshape(2, -1))
+    with pytest.raises(ValueError, match="init_radius and n_followers"):
+        make_sb3_vec_env(4, init_radius=[0.1, 0.2], n_followers=[1, 2])
+    with pytest.raises(ValueError, match="num_envs=1"):
+        make_sb3_vec_env(1, init_radius=[0.1, 0.2])
