@@ -55,8 +55,10 @@ def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: 
         success[done] = info["confined"][done] & ~term[done]
         live &= ~done
         parked = ~live & (term | trunc)
-        _park(batch, parked)
-        start |= parked  # a stateful policy (the open loop's step count) restarts with them
+        if parked.any():
+            obs = obs.copy()
+            obs[parked] = _park(batch, parked)[parked]  # a planner checks that obs is the engine's state
+            start |= parked  # a stateful policy (the open loop's step count) restarts with them
         if bar is not None:
             bar.update(int(done.sum()))
     if bar is not None:
@@ -65,13 +67,13 @@ def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: 
             "violation": violation}, paths, sc
 
 
-def _park(batch: EpisodeBatch, lanes: np.ndarray) -> None:
+def _park(batch: EpisodeBatch, lanes: np.ndarray) -> np.ndarray:
     """Restart finished lanes from rest at the target (the zero ball), instead of the autoreset's
     fresh draw: their steps are still computed but no longer count, and a fresh draw's close
     passes would make each step of the batch as costly as its stiffest lane (a batch of phased
-    leaders from the 0.4 ball, M = 3, spent minutes on lanes that had ended in the first second)."""
-    if lanes.any():
-        batch.reset(options={"reset_mask": lanes, "init_radius": 0.0})
+    leaders from the 0.4 ball, M = 3, spent minutes on lanes that had ended in the first second).
+    Returns the batch's observation."""
+    return batch.reset(options={"reset_mask": lanes, "init_radius": 0.0})[0]
 
 
 def _episode_bar(episodes: int, spec):

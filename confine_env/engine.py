@@ -15,6 +15,7 @@ API: the observations (:mod:`confine_env.observations`), the batched ``info`` ar
 | 1 | ``follower_escaped`` | a follower is farther than ``escape_factor * R`` from the target |
 | 2 | ``integration_failed`` | the integrator could not meet its tolerance; the state is the step's start |
 | 3 | ``confinement_violated`` | ``terminate_on_violation=True`` and the Definition was violated |
+| 4 | ``leader_left_leash`` | ``terminate_on_leash=True`` and a leader is beyond ``leash_factor * R`` (training) |
 """
 
 from __future__ import annotations
@@ -44,8 +45,8 @@ from confine_env.trajectories import NO_SERIES, Series, eval_series
 __all__ = ["BatchEngine", "StepResult", "TERMINATION_REASONS", "INFO_KEYS", "action_space", "check_action",
            "reason_name", "sample_followers"]
 
-TERMINATION_REASONS = ("none", "follower_escaped", "integration_failed", "confinement_violated")
-REASON_NONE, REASON_ESCAPED, REASON_INTEGRATION, REASON_VIOLATED = range(len(TERMINATION_REASONS))
+TERMINATION_REASONS = ("none", "follower_escaped", "integration_failed", "confinement_violated", "leader_left_leash")
+REASON_NONE, REASON_ESCAPED, REASON_INTEGRATION, REASON_VIOLATED, REASON_LEASH = range(len(TERMINATION_REASONS))
 # The keys of every info, in every env, on every step and after every reset.
 INFO_KEYS = ("t", "followers", "leader", "leader_velocity", "target", "confined", "cost", "leader_distance",
              "termination_reason", "substeps")
@@ -467,8 +468,9 @@ def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel,
                 lanes.target_vel[c, b] = tv[c, b] / T
     escaped = np.empty(B, dtype=np.bool_)
     outside = np.empty(B, dtype=np.bool_)
+    leashed = np.empty(B, dtype=np.bool_)
     rewards.step_outcome(fol, rel0, leader, lanes.target_pos, config.reward, reward, cost, lanes.confined, escaped,
-                         outside, leader_distance, leader_cost)
+                         outside, leader_distance, leader_cost, leashed)
     stop_at_keepout = config.reward.terminate_on_keepout
     for b in range(B):
         if status[b] != kernels.STATUS_OK:
@@ -477,6 +479,8 @@ def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel,
             reason[b] = REASON_ESCAPED
         elif config.reward.terminate_on_violation and (not lanes.confined[b] if stop_at_keepout else outside[b]):
             reason[b] = REASON_VIOLATED
+        elif config.reward.terminate_on_leash and leashed[b]:
+            reason[b] = REASON_LEASH
         else:
             reason[b] = REASON_NONE
         terminated[b] = reason[b] != REASON_NONE

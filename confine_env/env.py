@@ -81,6 +81,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
     | 1 | follower_escaped | a follower is beyond ``escape_factor * R`` |
     | 2 | integration_failed | the integrator could not meet its tolerance |
     | 3 | confinement_violated | ``terminate_on_violation`` and the Definition was violated |
+    | 4 | leader_left_leash | ``terminate_on_leash`` and the leader is beyond ``leash_factor * R`` |
 
     (``confine_env.engine.TERMINATION_REASONS[code]`` is the name.) Truncation: after
     ``ceil(horizon / dt)`` steps; ``horizon`` defaults to the scenario's T (the paper's final

@@ -196,6 +196,8 @@ class RewardOptions:
             violation ends the episode too (the Definition); ``False`` ends it only when a follower
             reaches R, and leaves the keep-out to ``keepout_penalty`` (for training: exploration
             noise about an orbit that grazes R would otherwise end nearly every episode at once).
+        terminate_on_leash: end the episode when a leader is beyond ``leash_factor * R`` (for
+            training: fleeing the followers then ends the episode instead of paying off).
     """
 
     escape_factor: float = 3.0
@@ -206,6 +208,7 @@ class RewardOptions:
     leash_penalty: float = 0.0
     terminate_on_violation: bool = False
     terminate_on_keepout: bool = True
+    terminate_on_leash: bool = False
 
     def __post_init__(self) -> None:
         check_range("escape_factor", self.escape_factor, 1.0, None, low_open=True)
@@ -215,9 +218,11 @@ class RewardOptions:
         if self.leash_factor != math.inf:  # inf: no leash
             check_range("leash_factor (or inf)", self.leash_factor, 0.0, None, low_open=True)
         check_range("leash_penalty", self.leash_penalty, 0.0, None)
-        for name in ("terminate_on_violation", "terminate_on_keepout"):
+        for name in ("terminate_on_violation", "terminate_on_keepout", "terminate_on_leash"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")
+        if self.terminate_on_leash and self.leash_factor == math.inf:
+            raise ValueError("terminate_on_leash needs a finite leash_factor, got inf")
 
 
 ROBOT_HEADING_REFERENCES = ("away_from_leader", "desired_velocity")

@@ -39,6 +39,7 @@ class RewardParams(NamedTuple):
     leash_penalty: float
     terminate_on_violation: bool
     terminate_on_keepout: bool
+    terminate_on_leash: bool
 
 
 def reward_params(scenario) -> RewardParams:
@@ -47,7 +48,7 @@ def reward_params(scenario) -> RewardParams:
     return RewardParams(float(scenario.physics.R), float(r.outside_penalty), float(r.keepout_penalty),
                         float(r.escape_factor), float(r.tracking_penalty), float(r.leash_factor),
                         float(r.leash_penalty), bool(r.terminate_on_violation),
-                        bool(r.terminate_on_keepout))
+                        bool(r.terminate_on_keepout), bool(r.terminate_on_leash))
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
@@ -68,10 +69,11 @@ def closest_approach(ax, ay, bx, by):
 
 @_jit
 def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, escaped, some_outside, leader_distance,
-                 leader_cost):
+                 leader_cost, beyond_leash):
     """Per lane: reward, cost, running ``confined`` flag (updated in place), escape, whether some
     follower is at R or beyond (``some_outside``), the leaders' closest approach to the target during
-    the step and each leader's own keep-out cost.
+    the step, each leader's own keep-out cost and whether some leader ended the step beyond the
+    leash (``beyond_leash``).
 
     ``fol (4, N, B)``, ``rel0 (2, M, B)`` leader-minus-target at the step's start, ``leader
     (2, M, B)`` and ``target (2, B)`` at its end; ``leader_cost`` is ``(M, B)``. The lane's cost is
@@ -100,14 +102,17 @@ def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, esca
                 far = True
         lead = np.inf
         leash = 0.0
+        beyond = False
         for j in range(leader.shape[1]):
             ex = leader[0, j, b] - target[0, b]
             ey = leader[1, j, b] - target[1, b]
             dj = closest_approach(rel0[0, j, b], rel0[1, j, b], ex, ey)
             leader_cost[j, b] = 1.0 if dj < R else 0.0
             lead = min(lead, dj)
+            excess = math.sqrt(ex * ex + ey * ey) / R - params.leash_factor
+            beyond = beyond or excess > 0.0
             if params.leash_penalty > 0.0:
-                leash += min(max(0.0, math.sqrt(ex * ex + ey * ey) / R - params.leash_factor), 1.0)
+                leash += min(max(0.0, excess), 1.0)
         leader_distance[b] = lead
         c = 1.0 if lead < R else 0.0
         cost[b] = c
@@ -116,6 +121,7 @@ def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, esca
         confined[b] = confined[b] and inside == N and c == 0.0
         escaped[b] = far
         some_outside[b] = inside < N
+        beyond_leash[b] = beyond
 
 
 def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.ndarray, scenario,
@@ -133,9 +139,10 @@ def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.nd
         "outside": np.empty(b, dtype=np.bool_),
         "leader_distance": np.empty(b),
         "leader_cost": np.empty((leader.shape[1], b)),
+        "beyond_leash": np.empty(b, dtype=np.bool_),
     }
     step_outcome(np.ascontiguousarray(fol, float), np.ascontiguousarray(rel0, float),
                  np.ascontiguousarray(leader, float), np.ascontiguousarray(target, float),
                  reward_params(scenario), out["reward"], out["cost"], out["confined"],
-                 out["escaped"], out["outside"], out["leader_distance"], out["leader_cost"])
+                 out["escaped"], out["outside"], out["leader_distance"], out["leader_cost"], out["beyond_leash"])
     return out

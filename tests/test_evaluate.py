@@ -95,3 +95,12 @@ def test_finished_lanes_rest_while_the_batch_plays_on(monkeypatch):
     after_end = np.cumsum(ended, axis=0) - ended > 0  # steps after each lane's first end
     assert after_end.sum() > 500, after_end.sum()  # most lanes end early (the phased three confine 2% from 0.4)
     assert counts[after_end].mean() < 10, counts[after_end].mean()
+
+
+def test_a_planner_plays_on_after_some_lanes_have_ended():
+    """A planner checks that the observation it is given is its engine's state; the lanes that
+    ended and were restarted at rest must be observed as they are now."""
+    kwargs = {"scenario": "case1", "horizon": 0.6, "n_leaders": 3, "init_radius": 0.4}
+    per, _, _ = run_episodes("plan:open_loop:cw", kwargs, episodes=4, seed=10_000,
+                             planner={"candidates": 3, "horizon": 0.1, "period": 2})
+    assert per["success"].shape == (4,)

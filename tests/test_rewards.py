@@ -216,3 +216,21 @@ def test_leash_penalty_charges_each_leader_beyond_the_leash_by_its_excess_capped
 def test_leash_factor_range_is_named(bad):
     with pytest.raises(ValueError, match="leash_factor"):
         make_scenario("case1", leash_factor=bad)
+
+
+def test_a_leader_beyond_the_leash_ends_the_episode_only_when_asked():
+    from confine_env.engine import BatchEngine, reason_name
+
+    for terminate in (False, True):
+        sc = make_scenario("case1", leash_factor=2.0, terminate_on_leash=terminate, horizon=1.0)
+        engine = BatchEngine(sc, 2)
+        engine.reset(np.arange(2), [np.random.default_rng(s) for s in (0, 1)], {"init_radius": 0.0})
+        engine.leader[:, 0, 1] = engine.target_pos[:, 1] + [1.99, 0.0]  # lane 1: just inside the leash
+        action = np.zeros((2, 2))
+        action[1] = [1.0, 0.0]  # ... and moving out by 15 * 0.02 = 0.3 R in one step
+        res = engine.step(action)
+        assert not res.terminated[0]
+        assert res.terminated[1] == terminate
+        assert reason_name(res.reason[1]) == ("leader_left_leash" if terminate else "none")
+    with pytest.raises(ValueError, match="finite leash_factor"):
+        make_scenario("case1", terminate_on_leash=True)
