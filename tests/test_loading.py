@@ -41,3 +41,22 @@ def test_a_plan_spec_builds_a_planner_with_the_options_given():
     assert isinstance(default, PlanningLeader) and default.options == PlannerOptions()
     chosen = load_policy("plan:open_loop", sc, planner={"candidates": 4, "horizon": 1.0})
     assert (chosen.options.candidates, chosen.options.horizon) == (4, 1.0)
+
+
+def test_a_models_training_only_options_stay_out_of_its_evaluation(tmp_path):
+    """Every reward and episode-end option but the escape radius shapes training only: a model
+    trained with them is evaluated in the env of the Definition (before, a model trained with the
+    leash was evaluated with it, which ended episodes the Definition does not end)."""
+    import dataclasses
+
+    import yaml
+
+    from agents.sb3 import _TRAINING_ONLY, model_env_kwargs
+    from confine_env.params import RewardOptions
+
+    shaping = {f.name for f in dataclasses.fields(RewardOptions)} - {"escape_factor"}
+    assert shaping <= set(_TRAINING_ONLY)
+    trained = {"residual": -1, "n_leaders": 3, "leash_factor": 2.5, "terminate_on_leash": True,
+               "leash_penalty": 0.5, "tracking_penalty": 0.5, "init_radius": 0.35}
+    (tmp_path / "m.config.yml").write_text(yaml.safe_dump({"hyperparams": {"env_kwargs": trained}}))
+    assert model_env_kwargs(str(tmp_path / "m.zip")) == {"residual": -1, "n_leaders": 3}
