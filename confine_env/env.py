@@ -120,7 +120,9 @@ class ConfineEnv(RenderingMixin, gym.Env):
       default observation unchanged: ``observation_encoding="set"``, ``max_followers`` and
       ``randomization``. The vector env and ``ConfineSB3VecEnv`` now raise
       ``gymnasium.error.ResetNeeded`` for a step before every lane was reset (it stepped a
-      placeholder state before).
+      placeholder state before). Training options added, off by default so that the defaults
+      behave as before: ``leash_factor``, ``leash_penalty`` and ``terminate_on_leash``
+      (termination reason 4).
 
     ## Example
     >>> import gymnasium as gym
