@@ -4,7 +4,7 @@ env_id: confine_env/Confine-v0
 recipe: null
 hyperparams:
   n_envs: 64
-  n_timesteps: 24000000
+  n_timesteps: 56000000
   policy: MlpPolicy
   n_steps: 256
   batch_size: 4096
@@ -23,7 +23,7 @@ hyperparams:
     terminate_on_violation: true
     tracking_penalty: 0.5
     n_leaders: 3
-    leash_factor: 2.5
+    leash_factor: 2.0
     terminate_on_leash: true
   eval_env_kwargs:
     terminate_on_leash: false
