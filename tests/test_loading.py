@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from agents.loading import RandomLeader, ZeroLeader, load_policy
 
@@ -49,7 +50,7 @@ def test_a_models_training_only_options_stay_out_of_its_evaluation(tmp_path):
     leash was evaluated with it, which ended episodes the Definition does not end)."""
     import dataclasses
 
-    import yaml
+    yaml = pytest.importorskip("yaml")  # the train extra
 
     from agents.sb3 import _TRAINING_ONLY, model_env_kwargs
     from confine_env.params import RewardOptions
