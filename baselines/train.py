@@ -172,11 +172,10 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
         if config.get("init_from"):
             if cls is not PPO:
                 raise ValueError("init_from works with algo='ppo' only")
-            from baselines.warm_start import OWN, PER_ENTITY, load_policy_weights
+            from baselines.warm_start import load_policy_weights
 
-            n_leaders = int(env_kw.get("n_leaders", 1))
-            n_followers = (venv.observation_space.shape[0] - OWN - PER_ENTITY * (n_leaders - 1)) // PER_ENTITY
-            load_policy_weights(model.policy, config["init_from"], n_leaders, n_followers)
+            sc = venv.get_attr("scenario")[0]
+            load_policy_weights(model.policy, config["init_from"], sc.n_leaders, sc.n_followers)
         done = 0
     if done >= total:
         print(f"{run_dir}: already trained for {done} >= {total} steps")

@@ -14,25 +14,23 @@ from __future__ import annotations
 
 import torch
 
-__all__ = ["widen_leader_columns", "load_policy_weights", "source_layout"]
+from confine_env.observations import head_size, observation_size
 
-OWN = 6  # own position, target velocity, own velocity
-PER_ENTITY = 4  # position and velocity of another leader or of a follower
+__all__ = ["widen_leader_columns", "load_policy_weights", "source_layout"]
 
 
 def widen_leader_columns(weight: torch.Tensor, src_leaders: int, dst_leaders: int, n_followers: int) -> torch.Tensor:
     """A first-layer ``weight (out, 6 + 4 (src_leaders - 1) + 4 N)`` for ``dst_leaders >= src_leaders``."""
-    src_others, dst_others = src_leaders - 1, dst_leaders - 1
-    expected = OWN + PER_ENTITY * (src_others + n_followers)
+    expected = observation_size(n_followers, src_leaders)
     if weight.shape[1] != expected:
         raise ValueError(f"a first layer for {src_leaders} leaders and {n_followers} followers has {expected} "
                          f"inputs, got {weight.shape[1]}")
     if dst_leaders < src_leaders:
         raise ValueError(f"dst_leaders must be at least src_leaders={src_leaders}, got {dst_leaders}")
-    out = weight.new_zeros((weight.shape[0], OWN + PER_ENTITY * (dst_others + n_followers)))
-    seen = OWN + PER_ENTITY * src_others
+    out = weight.new_zeros((weight.shape[0], observation_size(n_followers, dst_leaders)))
+    seen = head_size(src_leaders)  # own block and the leaders the source saw
     out[:, :seen] = weight[:, :seen]
-    out[:, OWN + PER_ENTITY * dst_others:] = weight[:, seen:]
+    out[:, head_size(dst_leaders):] = weight[:, seen:]  # the followers
     return out
 
 
@@ -66,7 +64,7 @@ def load_policy_weights(policy, source_path: str, dst_leaders: int, n_followers:
     if set(source) != set(target):
         raise ValueError(f"--init-from {source_path}: its policy has other tensors "
                          f"({sorted(set(source) ^ set(target))})")
-    first_width = OWN + PER_ENTITY * (src_leaders - 1 + n_followers)
+    first_width = observation_size(n_followers, src_leaders)
     for key, value in source.items():
         if value.ndim == 2 and value.shape[1] == first_width and src_leaders != dst_leaders:
             value = widen_leader_columns(value, src_leaders, dst_leaders, n_followers)
