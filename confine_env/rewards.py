@@ -109,9 +109,9 @@ def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, esca
             dj = closest_approach(rel0[0, j, b], rel0[1, j, b], ex, ey)
             leader_cost[j, b] = 1.0 if dj < R else 0.0
             lead = min(lead, dj)
-            excess = math.sqrt(ex * ex + ey * ey) / R - params.leash_factor
-            beyond = beyond or excess > 0.0
-            if params.leash_penalty > 0.0:
+            if params.leash_factor < np.inf:  # off by default: no square root on every step
+                excess = math.sqrt(ex * ex + ey * ey) / R - params.leash_factor
+                beyond = beyond or excess > 0.0
                 leash += min(max(0.0, excess), 1.0)
         leader_distance[b] = lead
         c = 1.0 if lead < R else 0.0
