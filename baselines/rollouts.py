@@ -55,8 +55,7 @@ def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: 
         success[done] = info["confined"][done] & ~term[done]
         live &= ~done
         parked = ~live & (term | trunc)
-        if parked.any():
-            obs = obs.copy()
+        if parked.any():  # obs is this step's own array (the engine allocates one per step)
             obs[parked] = _park(batch, parked)[parked]  # a planner checks that obs is the engine's state
             start |= parked  # a stateful policy (the open loop's step count) restarts with them
         if bar is not None:
