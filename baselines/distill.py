@@ -16,6 +16,8 @@ evaluation seed 2,000,000) and the best one is kept.
 
 Interrupt-safe: each iteration's data, student and score are written to ``--out`` before the
 next begins, and a rerun with the same ``--out`` resumes after the last finished iteration.
+A student with several leaders (a shared policy such as ``ppo_m3``) works the same way: the
+teacher plans every leader of a lane together, and each (lane, leader) is one row of the data.
 Each radius group's draws and its teacher's perturbations come from ``[seed, iteration, group]``
 alone, so ``--workers`` processes, which collect the groups side by side, change the wall time and
 nothing else.
@@ -46,24 +48,27 @@ def collect(scenario, teacher, student, lanes: int, radius: float, rng: np.rando
     """One group of ``lanes`` episodes from the ball of ``radius``, drawn from ``rng``: the states
     ``(n, D)`` the acting policy (the student, or the teacher if ``use_teacher``) visits while
     confined, the teacher's actions ``(n, 2)`` and whether the teacher's action differs from its
-    base policy's there ``(n,)``."""
+    base policy's there ``(n,)``. With M leaders each (lane, leader) is a row, as the shared
+    policy sees it: the teacher plans all M leaders of a lane together."""
     from confine_env.engine import BatchEngine
 
     engine = BatchEngine(scenario, lanes)
+    m = engine.n_leaders
     engine.reset(np.arange(lanes), [rng] * lanes, {"init_radius": radius})
     alive = engine.confined.copy()
     states, labels, corrected, state = [], [], [], None
     start = np.ones(lanes, dtype=bool)
     for _ in range(scenario.max_steps):
-        obs = engine.observe()[:, 0]
+        obs = engine.observe()  # (B, M, D)
         teacher.bind(engine, alive)
-        label, state = teacher.predict(obs, state=state, episode_start=start)
+        label, state = teacher.predict(obs[:, 0], state=state, episode_start=start)
+        label = np.asarray(label).reshape(lanes, m, 2)
         start[:] = False
-        states.append(obs[alive])
-        labels.append(np.asarray(label)[alive])
-        base = teacher.rollout_base.actions(obs[alive])
+        states.append(obs[alive].reshape(-1, obs.shape[-1]))
+        labels.append(label[alive].reshape(-1, 2))
+        base = teacher.rollout_base.actions(states[-1])
         corrected.append(np.abs(labels[-1] - base).max(axis=1) > 1e-4)
-        action = label if use_teacher else student.actions(obs)
+        action = label if use_teacher else student.actions(obs.reshape(lanes * m, -1)).reshape(lanes, m, 2)
         res = engine.step(action)
         alive &= engine.confined & ~res.terminated
         if not alive.any():

@@ -123,3 +123,23 @@ def test_worker_processes_collect_the_same_data(tmp_path):
         a, b = np.load(os.path.join(out1, f"data_{it}.npz")), np.load(os.path.join(out2, f"data_{it}.npz"))
         for name in ("states", "labels", "corrected"):
             np.testing.assert_array_equal(a[name], b[name])
+
+
+def test_with_several_leaders_every_leader_of_a_lane_is_a_row(tmp_path):
+    """A shared-policy student (``ppo_m2``): each state is one leader's observation, each label
+    that leader's action in the teacher's joint plan, and where the teacher did not correct its
+    base the label is the student's own action on that row."""
+    from stable_baselines3 import PPO
+
+    from agents.numpy_policy import NumpyMlpPolicy
+
+    student = os.path.join("baselines", "models", "ppo_m2.zip")
+    out = str(tmp_path / "run")
+    assert main(TINY + ["--student", student, "--iterations", "1", "--radii", "0.2", "--out", out]) == 0
+    data = np.load(os.path.join(out, "data_0.npz"))
+    states, labels, corrected = data["states"], data["labels"], data["corrected"]
+    assert states.shape[1] == 6 + 4 + 4 * 3 and len(states) % 2 == 0 and len(states) > 0
+    own = NumpyMlpPolicy.from_sb3(PPO.load(student, device="cpu")).actions(states)
+    np.testing.assert_allclose(labels[~corrected], own[~corrected], atol=1e-6)
+    leaders = states.reshape(-1, 2, states.shape[1])  # the rows of a step come lane by lane, leader by leader
+    assert not np.array_equal(leaders[:, 0], leaders[:, 1])  # two leaders' own views, not one copied

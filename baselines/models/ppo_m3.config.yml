@@ -4,7 +4,7 @@ env_id: confine_env/Confine-v0
 recipe: null
 hyperparams:
   n_envs: 64
-  n_timesteps: 56000000
+  n_timesteps: 32000000
   policy: MlpPolicy
   n_steps: 256
   batch_size: 4096
@@ -27,6 +27,11 @@ hyperparams:
     terminate_on_leash: true
   eval_env_kwargs:
     terminate_on_leash: false
+  use_sde: true
+  sde_sample_freq: 8
 eval_episodes: 64
 checkpoint_every: 400000
 init_from: null
+shipped: 'the checkpoint at 28,800,000 steps (runs/m3/checkpoints/model_28800000_steps.zip),
+  the best of the run''s checkpoints from 20.4M steps on, its final and its best model
+  on 100 selection episodes from the 0.4 ball (env seeds 5,000,000 ..): 0.65'
