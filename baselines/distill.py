@@ -51,24 +51,22 @@ def collect(scenario, teacher, student, lanes: int, radius: float, rng: np.rando
     base policy's there ``(n,)``. With M leaders each (lane, leader) is a row, as the shared
     policy sees it: the teacher plans all M leaders of a lane together."""
     from confine_env.engine import BatchEngine
+    from confine_env.roa import leader_actions
 
     engine = BatchEngine(scenario, lanes)
-    m = engine.n_leaders
     engine.reset(np.arange(lanes), [rng] * lanes, {"init_radius": radius})
     alive = engine.confined.copy()
     states, labels, corrected, state = [], [], [], None
     start = np.ones(lanes, dtype=bool)
     for _ in range(scenario.max_steps):
         obs = engine.observe()  # (B, M, D)
-        teacher.bind(engine, alive)
-        label, state = teacher.predict(obs[:, 0], state=state, episode_start=start)
-        label = np.asarray(label).reshape(lanes, m, 2)
+        label, state = leader_actions(teacher, obs, state, start, engine, alive)  # (B, M, 2)
         start[:] = False
         states.append(obs[alive].reshape(-1, obs.shape[-1]))
         labels.append(label[alive].reshape(-1, 2))
         base = teacher.rollout_base.actions(states[-1])
         corrected.append(np.abs(labels[-1] - base).max(axis=1) > 1e-4)
-        action = label if use_teacher else student.actions(obs.reshape(lanes * m, -1)).reshape(lanes, m, 2)
+        action = label if use_teacher else leader_actions(student, obs, None, start)[0]
         res = engine.step(action)
         alive &= engine.confined & ~res.terminated
         if not alive.any():
