@@ -40,6 +40,10 @@ class NumpyMlpPolicy:
         extractor = getattr(net, "mlp_extractor", None)
         head = getattr(net, "action_net", None)
         features = getattr(net, "pi_features_extractor", getattr(net, "features_extractor", None))
+        from stable_baselines3.common.policies import ActorCriticPolicy
+
+        if type(net) is not ActorCriticPolicy:  # a subclass may change the forward pass (EgocentricPolicy)
+            return None
         if extractor is None or not isinstance(head, torch.nn.Linear) or \
                 type(features).__name__ != "FlattenExtractor" or getattr(net, "squash_output", False):
             return None

@@ -9,6 +9,8 @@ the best model by held-out evaluation in ``best/``, and the final ``model.zip``
 
 Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (rl-zoo3's format, keyed by env
 id); ``--timesteps`` and ``--n-envs`` override theirs, ``--env-kwargs key=value`` adds env options.
+As in rl-zoo3, ``learning_rate`` and ``clip_range`` may be ``lin_<start>``: linear from ``start``
+at the first step to 0 at the last (``--hyperparams learning_rate=lin_3e-4``).
 """
 
 from __future__ import annotations
@@ -48,6 +50,46 @@ def load_hyperparams(algo: str, env_id: str = ENV_ID) -> dict[str, Any]:
         recipes = sorted(k for k in table if "/" not in k and k != "training-env")
         raise ValueError(f"{path} has no entry for {env_id!r}; recipes: {recipes}")
     return dict(table[env_id])
+
+
+SCHEDULED = ("learning_rate", "clip_range")  # rl-zoo3's `lin_<start>`: linear from start to 0
+
+
+def schedules(hp: dict[str, Any]) -> dict[str, Any]:
+    """``hp`` with each ``lin_<start>`` value of :data:`SCHEDULED` replaced by SB3's linear
+    schedule from ``start`` at the first step to 0 at the last (rl-zoo3's convention)."""
+    from stable_baselines3.common.utils import LinearSchedule
+
+    out = dict(hp)
+    for key in SCHEDULED:
+        value = out.get(key)
+        if not isinstance(value, str):
+            continue
+        kind, _, start = value.partition("_")
+        try:
+            start_value = float(start)
+        except ValueError:
+            start_value = float("nan")
+        if kind != "lin" or not start_value > 0:
+            raise ValueError(f"{key} must be a number > 0 or 'lin_<start>' with start > 0 (linear to 0), got {value!r}")
+        out[key] = LinearSchedule(start_value, 0.0, 1.0)
+    return out
+
+
+POLICIES = {"EgocentricPolicy": "agents.egocentric"}  # our policy classes by name -> module
+
+
+def policy_class(name: str, env_kwargs: dict[str, Any], policy_kwargs: dict | None = None):
+    """SB3's policy name (``MlpPolicy``, ...) as it is, or one of :data:`POLICIES` as its class."""
+    if name not in POLICIES:
+        return name
+    if (name == "EgocentricPolicy" and env_kwargs.get("observation_encoding") == "set"
+            and not (policy_kwargs or {}).get("follower_slots")):
+        raise ValueError("policy EgocentricPolicy on observation_encoding 'set' needs follower_slots "
+                         "(max_followers) in policy_kwargs")
+    import importlib
+
+    return getattr(importlib.import_module(POLICIES[name]), name)
 
 
 def _parse_kv(items: list[str]) -> dict[str, Any]:
@@ -143,11 +185,12 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     n = int(hp.pop("n_envs", 1))
     env_kw = hp.pop("env_kwargs", {})
     normalize = hp.pop("normalize", False)
-    policy = hp.pop("policy", "MlpPolicy")
     policy_kwargs = parse_policy_kwargs(hp.pop("policy_kwargs", None))
+    policy = policy_class(hp.pop("policy", "MlpPolicy"), env_kw, policy_kwargs)
     eval_env_kwargs = hp.pop("eval_env_kwargs", None) or {}
     for key in _ZOO_ONLY:
         hp.pop(key, None)
+    hp = schedules(hp)
     cls = algos[config["algo"]]
     ckpt_dir = os.path.join(run_dir, "checkpoints")
     last = _last_checkpoint(run_dir) if resume else None

@@ -199,3 +199,22 @@ def test_plain_recipe_smoke_run_has_no_open_loop_base(tmp_path):
     assert config["recipe"] == "plain" and "residual" not in config["hyperparams"]["env_kwargs"]
     assert config["hyperparams"]["env_kwargs"]["terminate_on_keepout"] is False
     assert policy_env_kwargs(os.path.join(path, "model.zip")) == {}  # training-only options stay behind
+
+
+def test_lin_schedule_decays_the_learning_rate_to_zero_and_bad_strings_are_refused(tmp_path):
+    """rl-zoo3's ``learning_rate: lin_<start>``: SB3 gets a schedule from start (progress 1) to 0
+    (progress 0), the trained model's optimiser ends near 0, and a malformed string names the key."""
+    from baselines.train import schedules
+
+    hp = schedules({"learning_rate": "lin_3e-4", "clip_range": 0.2, "n_epochs": 5})
+    assert (hp["learning_rate"](1.0), hp["learning_rate"](0.5), hp["learning_rate"](0.0)) == (3e-4, 1.5e-4, 0.0)
+    assert hp["clip_range"] == 0.2 and hp["n_epochs"] == 5
+    for bad in ("lin_", "lin_-1", "cos_3e-4", "3e-4x"):
+        with pytest.raises(ValueError, match="learning_rate"):
+            schedules({"learning_rate": bad})
+    path = train("ppo", seed=0, timesteps=1024, n_envs=4, run_dir=str(tmp_path / "lin"), eval_episodes=1,
+                 checkpoint_every=1024, progress=False, hyperparams={**SMALL, "learning_rate": "lin_1e-3"},
+                 env_kwargs={"horizon": 1.0})
+    model = PPO.load(os.path.join(path, "model.zip"), device="cpu")
+    assert model.lr_schedule(0.5) == 5e-4  # the schedule is saved with the model (and --resume keeps it)
+    assert model.policy.optimizer.param_groups[0]["lr"] == 0.0  # the rate of the last update, at progress 0
