@@ -36,7 +36,7 @@ confine_env/Confine-v0:
 generalist:
   n_envs: 96
   n_timesteps: !!float 6e6
-  policy: 'MlpPolicy'
+  policy: 'EgocentricPolicy'  # each leader's own frame (agents/egocentric.py)
   n_steps: 256
   batch_size: 4096
   n_epochs: 5
@@ -45,7 +45,7 @@ generalist:
   learning_rate: !!float 3e-4
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5, features_extractor_class=FollowerSetExtractor)"
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5, features_extractor_class=FollowerSetExtractor, follower_slots=10)"
   env_kwargs:
     residual: -1
     residual_scale: 0.5

@@ -5,7 +5,7 @@ recipe: generalist
 hyperparams:
   n_envs: 96
   n_timesteps: 6000000.0
-  policy: MlpPolicy
+  policy: EgocentricPolicy
   n_steps: 256
   batch_size: 4096
   n_epochs: 5
@@ -14,7 +14,8 @@ hyperparams:
   learning_rate: 0.0003
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.5, features_extractor_class=FollowerSetExtractor)
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.5, features_extractor_class=FollowerSetExtractor,
+    follower_slots=10)
   env_kwargs:
     residual: -1
     residual_scale: 0.5
@@ -33,3 +34,4 @@ hyperparams:
     redraw_every: 7000
 eval_episodes: 16
 checkpoint_every: 200000
+init_from: null
