@@ -4,14 +4,14 @@ env_id: confine_env/Confine-v0
 recipe: null
 hyperparams:
   n_envs: 64
-  n_timesteps: 32000000
-  policy: MlpPolicy
+  n_timesteps: 16000000
+  policy: EgocentricPolicy
   n_steps: 256
   batch_size: 4096
   n_epochs: 5
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: 0.0003
+  learning_rate: lin_3e-4
   ent_coef: 0.0
   clip_range: 0.2
   policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.5)
@@ -19,7 +19,7 @@ hyperparams:
     residual: -1
     residual_scale: 0.5
     horizon: 30.0
-    init_radius: 0.35
+    init_radius: 0.4
     terminate_on_violation: true
     tracking_penalty: 0.5
     n_leaders: 3
@@ -32,6 +32,7 @@ hyperparams:
 eval_episodes: 64
 checkpoint_every: 400000
 init_from: null
-shipped: 'the checkpoint at 28,800,000 steps (runs/m3/checkpoints/model_28800000_steps.zip),
-  the best of the run''s checkpoints from 20.4M steps on, its final and its best model
-  on 100 selection episodes from the 0.4 ball (env seeds 5,000,000 ..): 0.65'
+shipped: 'the final model (runs/m3/model.zip). On 100 selection episodes from the 0.4 ball
+  (env seeds 5,000,000 ..) the run''s checkpoints from 10.8M steps on, its final and its best
+  model scored 0.71 to 0.74; the final model scored 0.74, the highest (tied with the 10.8M
+  checkpoint and the best model)'
