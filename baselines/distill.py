@@ -107,8 +107,11 @@ def run_group(job: GroupJob) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     key = [job.seed, job.iteration, job.group]
     planner_seed = int(np.random.SeedSequence(key + [1]).generate_state(1)[0])
     teacher = PlanningLeader(base, job.scenario, seed=planner_seed, **job.options)
-    return collect(job.scenario, teacher, NumpyMlpPolicy.from_sb3(model), job.lanes, job.radius,
-                   np.random.default_rng(key), job.use_teacher)
+    student = NumpyMlpPolicy.from_sb3(model)
+    if student is None:  # collect reads the student's and the planner's base actions in numpy
+        raise ValueError(f"distill needs a plain MlpPolicy student (Gaussian head, flat features), got {job.student} "
+                         f"with {type(model.policy).__name__}")
+    return collect(job.scenario, teacher, student, job.lanes, job.radius, np.random.default_rng(key), job.use_teacher)
 
 
 def fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, epochs: int, lr: float, batch: int,

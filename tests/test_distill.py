@@ -143,3 +143,16 @@ def test_with_several_leaders_every_leader_of_a_lane_is_a_row(tmp_path):
     np.testing.assert_allclose(labels[~corrected], own[~corrected], atol=1e-6)
     leaders = states.reshape(-1, 2, states.shape[1])  # the rows of a step come lane by lane, leader by leader
     assert not np.array_equal(leaders[:, 0], leaders[:, 1])  # two leaders' own views, not one copied
+
+
+def test_a_student_without_a_numpy_copy_is_refused_by_name():
+    """The collection reads the student's actions through its numpy copy; a policy class that has
+    none (the shipped ``ppo_m3`` is an ``EgocentricPolicy``) gets a clear error, not an AttributeError."""
+    from agents.sb3 import model_env_kwargs
+    from baselines.distill import GroupJob, run_group
+    from confine_env.scenarios import make_scenario
+
+    student = os.path.join("baselines", "models", "ppo_m3.zip")
+    sc = make_scenario(**{**model_env_kwargs(student), "horizon": 0.2})
+    with pytest.raises(ValueError, match="plain MlpPolicy student.*EgocentricPolicy"):
+        run_group(GroupJob(sc, student, None, {"horizon": 4, "candidates": 4}, 2, 0.3, 0, 0, 0, False))
