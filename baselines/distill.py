@@ -108,7 +108,7 @@ def run_group(job: GroupJob) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     planner_seed = int(np.random.SeedSequence(key + [1]).generate_state(1)[0])
     teacher = PlanningLeader(base, job.scenario, seed=planner_seed, **job.options)
     student = NumpyMlpPolicy.from_sb3(model)
-    if student is None:  # collect reads the student's and the planner's base actions in numpy
+    if student is None:  # collect reads the base's actions through this copy, and _fit regresses the plain actor
         raise ValueError(f"distill needs a plain MlpPolicy student (Gaussian head, flat features), got {job.student} "
                          f"with {type(model.policy).__name__}")
     return collect(job.scenario, teacher, student, job.lanes, job.radius, np.random.default_rng(key), job.use_teacher)
