@@ -63,18 +63,19 @@ def to_leader_frame(obs: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, xs:
     """Every 2-vector ``(obs[x], obs[y])`` rotated by ``-theta``; by default, all consecutive pairs."""
     if xs is None:
         xs, ys = pair_indices(obs.shape[-1])
-    x, y = obs[..., xs], obs[..., ys]
-    c, s = cos.unsqueeze(-1), sin.unsqueeze(-1)
     out = obs.clone()
-    out[..., xs] = c * x + s * y
-    out[..., ys] = -s * x + c * y
+    out[..., xs], out[..., ys] = _rotate(obs[..., xs], obs[..., ys], cos.unsqueeze(-1), -sin.unsqueeze(-1))
     return out
 
 
 def to_world_frame(action: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tensor:
     """A leader-frame 2-vector ``action`` rotated by ``+theta``."""
-    x, y = action[..., 0], action[..., 1]
-    return torch.stack((cos * x - sin * y, sin * x + cos * y), dim=-1)
+    return torch.stack(_rotate(action[..., 0], action[..., 1], cos, sin), dim=-1)
+
+
+def _rotate(x: torch.Tensor, y: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """``(x, y)`` rotated by the angle whose cosine and sine are given."""
+    return cos * x - sin * y, sin * x + cos * y
 
 
 class EgocentricPolicy(ActorCriticPolicy):
