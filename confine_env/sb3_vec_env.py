@@ -264,13 +264,18 @@ class RandomizedSB3VecEnv(ConcatSB3VecEnv):
         return obs, rewards, dones, infos
 
 
+_MIXTURE_KEYWORDS = ("init_radius", "horizon")  # a list splits the episodes over its values
+
+
 def make_sb3_vec_env(num_envs: int = 1, n_followers: int | list[int] | None = None, **kwargs: Any) -> VecEnv:
     """A :class:`ConfineSB3VecEnv`; with a list ``n_followers=[1, 3, 5, 10]``, a
     :class:`ConcatSB3VecEnv` with ``num_envs`` episodes split as evenly as possible over those
     counts (the first parts take the remainder), set-encoded with ``max_followers`` (default
     the largest count); with a list ``init_radius=[0.1, 0.2, 0.4]``, likewise a
     :class:`ConcatSB3VecEnv` with the episodes split over those initial balls (a mixture of start
-    difficulties, for training); with ``randomization=`` (``True`` or a dict of
+    difficulties, for training), and likewise with a list ``horizon=[2.0, 30.0]`` (short episodes
+    beside full ones: more starts per step of training, bootstrapped at their truncation); with
+    ``randomization=`` (``True`` or a dict of
     :class:`~confine_env.randomization.Randomization` fields), a :class:`RandomizedSB3VecEnv`
     (``randomization_groups``, at most ``num_envs``, and ``redraw_every`` are its ``groups`` and
     ``redraw_every``)."""
@@ -280,18 +285,20 @@ def make_sb3_vec_env(num_envs: int = 1, n_followers: int | list[int] | None = No
                              "[low, high]} instead of n_followers")
         groups = min(int(kwargs.pop("randomization_groups", 8)), int(num_envs))  # a small env: one lane per group
         return RandomizedSB3VecEnv(num_envs, groups=groups, **kwargs)
-    radii = kwargs.get("init_radius")
-    if isinstance(radii, (list, tuple)):
+    mixed = [key for key in _MIXTURE_KEYWORDS if isinstance(kwargs.get(key), (list, tuple))]
+    if len(mixed) > 1:
+        raise ValueError(f"only one of {', '.join(_MIXTURE_KEYWORDS)} can be a list, got lists for {mixed}")
+    if mixed:
+        key = mixed[0]
         if isinstance(n_followers, (list, tuple)):
-            raise ValueError("init_radius and n_followers cannot both be lists")
-        radii = [float(r) for r in radii]
-        if not radii or num_envs < len(radii):
-            raise ValueError(f"init_radius as a list needs 1 to num_envs={num_envs} radii, "
-                             f"got {kwargs['init_radius']!r}")
+            raise ValueError(f"{key} and n_followers cannot both be lists")
+        values = [float(v) for v in kwargs[key]]
+        if not values or num_envs < len(values):
+            raise ValueError(f"{key} as a list needs 1 to num_envs={num_envs} values, got {kwargs[key]!r}")
         extra = {} if n_followers is None else {"n_followers": n_followers}
-        rest = {k: v for k, v in kwargs.items() if k != "init_radius"}
-        return ConcatSB3VecEnv([ConfineSB3VecEnv(size, init_radius=r, **extra, **rest)
-                                for size, r in zip(_even_split(num_envs, len(radii)), radii)])
+        rest = {k: v for k, v in kwargs.items() if k != key}
+        return ConcatSB3VecEnv([ConfineSB3VecEnv(size, **{key: v}, **extra, **rest)
+                                for size, v in zip(_even_split(num_envs, len(values)), values)])
     if not isinstance(n_followers, (list, tuple)):
         extra = {} if n_followers is None else {"n_followers": n_followers}
         return ConfineSB3VecEnv(num_envs, **extra, **kwargs)

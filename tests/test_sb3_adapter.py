@@ -182,3 +182,24 @@ def test_a_list_of_initial_balls_splits_the_episodes_and_keeps_row_seeding():
         make_sb3_vec_env(4, init_radius=[0.1, 0.2], n_followers=[1, 2])
     with pytest.raises(ValueError, match="num_envs=1"):
         make_sb3_vec_env(1, init_radius=[0.1, 0.2])
+
+
+def test_a_list_of_horizons_truncates_each_part_at_its_own():
+    """``horizon=[...]``: the first part's episodes truncate (bootstrapped, ``TimeLimit.truncated``)
+    at the short horizon, the second part's run on; one list-valued mixture at a time."""
+    from confine_env.sb3_vec_env import ConcatSB3VecEnv, make_sb3_vec_env
+
+    venv = make_sb3_vec_env(4, horizon=[0.05, 30.0])
+    assert isinstance(venv, ConcatSB3VecEnv) and [p.n_episodes for p in venv.parts] == [2, 2]
+    steps = venv.parts[0].episodes.scenario.max_steps
+    assert steps < venv.parts[1].episodes.scenario.max_steps
+    venv.seed(3)
+    venv.reset()
+    for _ in range(steps):
+        _, _, dones, infos = venv.step(np.zeros((4, 2)))
+    assert dones.tolist() == [True, True, False, False]
+    assert all(infos[i]["TimeLimit.truncated"] for i in (0, 1))
+    with pytest.raises(ValueError, match="only one of init_radius, horizon"):
+        make_sb3_vec_env(4, init_radius=[0.1, 0.2], horizon=[1.0, 2.0])
+    with pytest.raises(ValueError, match="horizon and n_followers"):
+        make_sb3_vec_env(4, horizon=[1.0, 2.0], n_followers=[1, 2])
