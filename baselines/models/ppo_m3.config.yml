@@ -18,7 +18,10 @@ hyperparams:
   env_kwargs:
     residual: -1
     residual_scale: 0.5
-    horizon: 30.0
+    horizon:
+    - 2.0
+    - 2.0
+    - 30.0
     init_radius: 0.4
     terminate_on_violation: true
     tracking_penalty: 0.5
@@ -32,7 +35,7 @@ hyperparams:
 eval_episodes: 64
 checkpoint_every: 400000
 init_from: null
-shipped: 'the final model (runs/m3/model.zip). On 100 selection episodes from the 0.4 ball
-  (env seeds 5,000,000 ..) the run''s checkpoints from 10.8M steps on, its final and its best
-  model scored 0.71 to 0.74; the final model scored 0.74, the highest (tied with the 10.8M
-  checkpoint and the best model)'
+shipped: 'the 12.0M checkpoint (runs/m3/checkpoints/model_12000000_steps.zip). On 100 selection
+  episodes from the 0.4 ball (env seeds 5,000,000 ..) the run''s checkpoints from 10.8M steps on,
+  its final and its best model scored 0.82 to 0.88; the 12.0M checkpoint scored 0.88, the highest
+  (tied with the best model)'
