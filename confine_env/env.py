@@ -57,7 +57,9 @@ class ConfineEnv(RenderingMixin, gym.Env):
     Per step, with ``d_i`` the follower-target distances after the step:
     ``r = mean_i 1[d_i < R] - outside_penalty * mean_i min(max(0, d_i/R - 1), escape_factor - 1)
     - tracking_penalty * mean_i min(d_i/R, escape_factor) - keepout_penalty * cost
-    - leash_penalty * min(max(0, e/R - leash_factor), 1)``, with ``e`` the leader-target distance.
+    - leash_penalty * min(max(0, e/R - leash_factor), 1)
+    - keepout_margin_penalty * min(max(0, 1 - (a/R - 1) / keepout_margin), 1)``, with ``e`` the
+    leader-target distance and ``a`` the leader's closest approach to the target in the step.
     ``info["cost"]`` is 1 when the leader came closer than R to the
     target at any time during the step (exact on the step's chord), else 0: the constrained-RL
     convention. ``keepout_penalty`` defaults to 0.
@@ -122,7 +124,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
       ``gymnasium.error.ResetNeeded`` for a step before every lane was reset (it stepped a
       placeholder state before). Training options added, off by default so that the defaults
       behave as before: ``leash_factor``, ``leash_penalty`` and ``terminate_on_leash``
-      (termination reason 4).
+      (termination reason 4), ``keepout_margin`` and ``keepout_margin_penalty``.
 
     ## Example
     >>> import gymnasium as gym

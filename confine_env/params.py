@@ -190,6 +190,13 @@ class RewardOptions:
         leash_penalty: reward weight on ``min(max(0, e_j / R - leash_factor), 1)``, averaged over the
             leaders, with ``e_j`` leader j's distance to the target: a leader that flees the followers
             pays for it (shaping for training; the Definition has no such bound) [-].
+        keepout_margin: width of a band outside the keep-out, as a fraction of R: a leader whose
+            closest approach to the target during a step is within ``(1 + keepout_margin) R`` pays
+            ``keepout_margin_penalty`` (a training option; 0, the default, is no band) [-].
+        keepout_margin_penalty: reward weight on ``min(max(0, 1 - (a_j / R - 1) / keepout_margin),
+            1)``, averaged over the leaders, with ``a_j`` leader j's closest approach: 1 at R, 0 at
+            the band's outer edge, so that a leader learns to keep clear of the keep-out instead of
+            grazing it (shaping for training; the Definition's keep-out stays R) [-].
         terminate_on_violation: end the episode as soon as the Definition is violated (a follower
             at R or beyond, or the leader inside R), so that the return measures confinement time.
         terminate_on_keepout: with ``terminate_on_violation``, whether the leader's keep-out
@@ -206,6 +213,8 @@ class RewardOptions:
     tracking_penalty: float = 0.0
     leash_factor: float = math.inf
     leash_penalty: float = 0.0
+    keepout_margin: float = 0.0
+    keepout_margin_penalty: float = 0.0
     terminate_on_violation: bool = False
     terminate_on_keepout: bool = True
     terminate_on_leash: bool = False
@@ -218,6 +227,10 @@ class RewardOptions:
         if self.leash_factor != math.inf:  # inf: no leash
             check_range("leash_factor (or inf)", self.leash_factor, 0.0, None, low_open=True)
         check_range("leash_penalty", self.leash_penalty, 0.0, None)
+        check_range("keepout_margin", self.keepout_margin, 0.0, None)
+        check_range("keepout_margin_penalty", self.keepout_margin_penalty, 0.0, None)
+        if self.keepout_margin_penalty > 0.0 and self.keepout_margin == 0.0:
+            raise ValueError("keepout_margin_penalty needs a keepout_margin > 0 (the band's width), got 0")
         for name in ("terminate_on_violation", "terminate_on_keepout", "terminate_on_leash"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")

@@ -5,10 +5,12 @@ least R from it, for all t. The reward per step is
 
 ``r = (1/N) sum_i 1[d_i < R] - outside_penalty (1/N) sum_i min(max(0, d_i/R - 1), escape_factor - 1)
 - tracking_penalty (1/N) sum_i min(d_i/R, escape_factor) - keepout_penalty c
-- leash_penalty (1/M) sum_j min(max(0, e_j/R - leash_factor), 1)``
+- leash_penalty (1/M) sum_j min(max(0, e_j/R - leash_factor), 1)
+- keepout_margin_penalty (1/M) sum_j min(max(0, 1 - (a_j/R - 1) / keepout_margin), 1)``
 
 with ``d_i`` the follower-target and ``e_j`` the leader-target distances at the end of the step
-(the last term is off by default: ``leash_factor = inf``). The cap on the outside term
+and ``a_j`` leader j's closest approach to the target during the step (the last two terms are
+off by default: ``leash_factor = inf``, ``keepout_margin = 0``). The cap on the outside term
 is its value at the escape radius, so the reward stays bounded even in the step where a follower
 escapes. The keep-out cost ``c`` is 1 when the leader came closer than R to the target at any
 time during the step, else 0. During a step the leader moves on a straight chord; the target is
@@ -37,6 +39,8 @@ class RewardParams(NamedTuple):
     tracking_penalty: float
     leash_factor: float
     leash_penalty: float
+    keepout_margin: float
+    keepout_margin_penalty: float
     terminate_on_violation: bool
     terminate_on_keepout: bool
     terminate_on_leash: bool
@@ -47,7 +51,8 @@ def reward_params(scenario) -> RewardParams:
     r = scenario.reward
     return RewardParams(float(scenario.physics.R), float(r.outside_penalty), float(r.keepout_penalty),
                         float(r.escape_factor), float(r.tracking_penalty), float(r.leash_factor),
-                        float(r.leash_penalty), bool(r.terminate_on_violation),
+                        float(r.leash_penalty), float(r.keepout_margin), float(r.keepout_margin_penalty),
+                        bool(r.terminate_on_violation),
                         bool(r.terminate_on_keepout), bool(r.terminate_on_leash))
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
@@ -102,6 +107,7 @@ def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, esca
                 far = True
         lead = np.inf
         leash = 0.0
+        margin = 0.0
         beyond = False
         for j in range(leader.shape[1]):
             ex = leader[0, j, b] - target[0, b]
@@ -109,6 +115,8 @@ def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, esca
             dj = closest_approach(rel0[0, j, b], rel0[1, j, b], ex, ey)
             leader_cost[j, b] = 1.0 if dj < R else 0.0
             lead = min(lead, dj)
+            if params.keepout_margin > 0.0:  # off by default
+                margin += min(max(0.0, 1.0 - (dj / R - 1.0) / params.keepout_margin), 1.0)
             if params.leash_factor < np.inf:  # off by default: no square root on every step
                 excess = math.sqrt(ex * ex + ey * ey) / R - params.leash_factor
                 beyond = beyond or excess > 0.0
@@ -117,7 +125,8 @@ def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, esca
         c = 1.0 if lead < R else 0.0
         cost[b] = c
         reward[b] = ((inside - params.outside_penalty * outside - params.tracking_penalty * tracking) / N
-                     - params.keepout_penalty * c - params.leash_penalty * leash / leader.shape[1])
+                     - params.keepout_penalty * c - params.leash_penalty * leash / leader.shape[1]
+                     - params.keepout_margin_penalty * margin / leader.shape[1])
         confined[b] = confined[b] and inside == N and c == 0.0
         escaped[b] = far
         some_outside[b] = inside < N

@@ -29,6 +29,8 @@ copy in the docs) against the code.
 | tracking_penalty | - | - | 0 | 0 | 0 |
 | leash_factor | - | - | inf | inf | inf |
 | leash_penalty | - | - | 0 | 0 | 0 |
+| keepout_margin | - | - | 0 | 0 | 0 |
+| keepout_margin_penalty | - | - | 0 | 0 | 0 |
 | rtol | - | - | 1e-10 | 1e-10 | 1e-10 |
 | atol | - | length | 1e-10 | 1e-10 | 1e-10 |
 | max_substeps | - | - | 200000 | 200000 | 200000 |

@@ -212,6 +212,24 @@ def test_leash_penalty_charges_each_leader_beyond_the_leash_by_its_excess_capped
     assert off["reward"][0] == 1.0  # the default: no leash
 
 
+def test_keepout_margin_charges_each_leader_by_its_depth_in_the_band_capped_at_one():
+    """Band 0.5 R wide, R = 2: leaders resting at 1.4, 1.2 and 0.6 R (closest approaches equal to
+    their places) are 0.2, 0.6 and 1 (capped) deep in it; one at 3 R pays nothing. The keep-out
+    cost and the Definition still use R alone, and without the options the reward is unchanged."""
+    sc = make_scenario("case1", keepout_margin=0.5, keepout_margin_penalty=3.0, R=2.0)
+    target = np.array([[0.0], [0.0]])
+    at = np.array([[[2.8], [0.0], [0.0], [-6.0]], [[0.0], [2.4], [-1.2], [0.0]]])
+    out = outcome(_fol([[0.0, 0.5]]), at, at, target, sc)
+    assert out["reward"][0] == pytest.approx(1.0 - 3.0 * (0.2 + 0.6 + 1.0 + 0.0) / 4, rel=1e-12)
+    assert out["cost"][0] == 1.0 and out["leader_cost"][:, 0].tolist() == [0.0, 0.0, 1.0, 0.0]
+    plain = outcome(_fol([[0.0, 0.5]]), at, at, target, make_scenario("case1", R=2.0))
+    assert plain["reward"][0] == 1.0 and plain["cost"][0] == 1.0
+    with pytest.raises(ValueError, match="keepout_margin_penalty needs a keepout_margin"):
+        make_scenario("case1", keepout_margin_penalty=1.0)
+    with pytest.raises(ValueError, match="keepout_margin"):
+        make_scenario("case1", keepout_margin=-0.1)
+
+
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
 def test_leash_factor_range_is_named(bad):
     with pytest.raises(ValueError, match="leash_factor"):
