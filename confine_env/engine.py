@@ -30,6 +30,7 @@ import numpy as np
 from gymnasium import spaces
 
 from confine_env import kernels, rewards
+from confine_env.keepout_filter import filter_keepout
 from confine_env.observations import (
     ObservationScales,
     encode_agents_into,
@@ -305,6 +306,10 @@ class BatchEngine:
         vel = np.empty((2, m, b))
         _leader_velocity(np.asarray(action).reshape(b, m, 2), self._base_actions, self.steps, sc.residual_scale,
                          sc.leader_max_speed, vel)
+        if sc.keepout_filter is not None:
+            target_next, _ = self.target(self.t + sc.dt)
+            filter_keepout(vel, self.leader, self.target_pos, np.ascontiguousarray(target_next, dtype=np.float64),
+                           sc.dt, (1.0 + sc.keepout_filter) * sc.physics.R, sc.leader_max_speed)
         res = StepResult(np.empty((b, m, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
                          np.empty(b, dtype=bool), self.cost, self.reason, self.leader_distance, self.leader_cost)
         if self._python_target:  # evaluate it at the step's end first

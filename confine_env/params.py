@@ -308,6 +308,11 @@ class Scenario:
             open-loop leader in that orbit direction (``omega``, ``leader_start_phase``): the
             policy learns a correction to the paper's controller, within the same speed bound.
         residual_scale: weight of the policy's action in residual mode [-].
+        keepout_filter: ``None`` (off) or a margin ``m > 0`` [-]: a safety filter that cuts the
+            inward part of each leader's velocity relative to the target just enough that its
+            closest approach in the step stays ``>= min((1 + m) R, its distance now)``
+            (:mod:`confine_env.keepout_filter`); part of the leader's controller, applied after
+            residual mode and the speed bound.
         n_leaders: number of leaders ``M``; every follower feels the sum of their repulsions. The
             single-agent env needs 1; the PettingZoo env takes more (in residual mode each leader
             corrects its own phased open-loop leader, phase ``phi + 2 pi j / M``).
@@ -330,6 +335,7 @@ class Scenario:
     leader_start_phase: float | None = 0.0
     residual: int | None = None
     residual_scale: float = 1.0
+    keepout_filter: float | None = None
     n_leaders: int = 1
     reward: RewardOptions = field(default_factory=RewardOptions)
     integrator: Integrator = field(default_factory=Integrator)
@@ -367,6 +373,8 @@ class Scenario:
         if self.residual is not None and self.leader_start_phase is None:
             raise ValueError("residual mode needs a fixed leader_start_phase (the open-loop path starts there)")
         check_range("residual_scale", self.residual_scale, 0.0, None)
+        if self.keepout_filter is not None:
+            check_range("keepout_filter", self.keepout_filter, 0.0, None, low_open=True)
         check_range("n_leaders", self.n_leaders, 1, 64, integer=True)
         object.__setattr__(self, "n_leaders", int(self.n_leaders))
         if self.n_leaders > 1 and self.robot is not None:
