@@ -98,8 +98,23 @@ def _parse_kv(items: list[str]) -> dict[str, Any]:
         key, sep, value = item.partition("=")
         if not sep:
             raise ValueError(f"--env-kwargs and --hyperparams take key=value, got {item!r}")
-        out[key] = yaml.safe_load(value)
+        out[key] = _numbers(yaml.safe_load(value))
     return out
+
+
+def _numbers(value):
+    """YAML 1.1 (PyYAML) reads ``1e-10`` as a string, since its floats need a dot: read such
+    strings, in lists and mappings too, as the numbers a user means."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    if isinstance(value, list):
+        return [_numbers(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _numbers(v) for k, v in value.items()}
+    return value
 
 
 def make_vec_env(env_kwargs: dict, n_envs: int, seed: int, normalize: bool | dict, stats_path: str | None = None,

@@ -218,3 +218,13 @@ def test_lin_schedule_decays_the_learning_rate_to_zero_and_bad_strings_are_refus
     model = PPO.load(os.path.join(path, "model.zip"), device="cpu")
     assert model.lr_schedule(0.5) == 5e-4  # the schedule is saved with the model (and --resume keeps it)
     assert model.policy.optimizer.param_groups[0]["lr"] == 0.0  # the rate of the last update, at progress 0
+
+
+def test_key_values_read_exponent_floats_as_numbers():
+    from baselines.train import _parse_kv
+
+    parsed = _parse_kv(["keepout_filter=1e-10", "horizon=[2, 1e1]", "hp={a: 3e-4}", "policy=EgocentricPolicy",
+                        "learning_rate=lin_3e-4", "leash_factor=inf"])
+    assert parsed == {"keepout_filter": 1e-10, "horizon": [2, 10.0], "hp": {"a": 3e-4},
+                      "policy": "EgocentricPolicy", "learning_rate": "lin_3e-4", "leash_factor": float("inf")}
+    assert isinstance(parsed["keepout_filter"], float)
