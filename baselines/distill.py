@@ -64,7 +64,7 @@ def collect(scenario, teacher, student, lanes: int, radius: float, rng: np.rando
         start[:] = False
         states.append(obs[alive].reshape(-1, obs.shape[-1]))
         labels.append(label[alive].reshape(-1, 2))
-        base = teacher.rollout_base.actions(states[-1])
+        base = _deterministic_actions(teacher.rollout_base, states[-1])
         corrected.append(np.abs(labels[-1] - base).max(axis=1) > 1e-4)
         action = label if use_teacher else leader_actions(student, obs, None, start)[0]
         res = engine.step(action)
@@ -72,6 +72,14 @@ def collect(scenario, teacher, student, lanes: int, radius: float, rng: np.rando
         if not alive.any():
             break
     return np.concatenate(states), np.concatenate(labels).astype(np.float32), np.concatenate(corrected)
+
+
+def _deterministic_actions(policy, rows: np.ndarray) -> np.ndarray:
+    """A policy's deterministic actions ``(n, 2)`` for observation rows ``(n, D)``: through its
+    numpy copy where it has one, else through ``predict``."""
+    if hasattr(policy, "actions"):
+        return policy.actions(rows)
+    return np.asarray(policy.predict(rows, deterministic=True)[0], dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -107,10 +115,7 @@ def run_group(job: GroupJob) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     key = [job.seed, job.iteration, job.group]
     planner_seed = int(np.random.SeedSequence(key + [1]).generate_state(1)[0])
     teacher = PlanningLeader(base, job.scenario, seed=planner_seed, **job.options)
-    student = NumpyMlpPolicy.from_sb3(model)
-    if student is None:  # collect reads the base's actions through this copy, and _fit regresses the plain actor
-        raise ValueError(f"distill needs a plain MlpPolicy student (Gaussian head, flat features), got {job.student} "
-                         f"with {type(model.policy).__name__}")
+    student = NumpyMlpPolicy.from_sb3(model) or SB3Policy(model)  # the numpy copy is faster, where there is one
     return collect(job.scenario, teacher, student, job.lanes, job.radius, np.random.default_rng(key), job.use_teacher)
 
 
@@ -134,6 +139,8 @@ def _fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, epo
 
     torch.manual_seed(seed)
     policy = model.policy
+    # the actor only; the mean comes from the policy's own distribution, so a policy that transforms
+    # its input or its action (EgocentricPolicy's leader frame) is regressed as it acts
     params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
     optimizer = torch.optim.Adam(params, lr=lr)
     x, y = torch.as_tensor(states, dtype=torch.float32), torch.as_tensor(labels, dtype=torch.float32)
@@ -144,8 +151,7 @@ def _fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, epo
         order, total = torch.randperm(len(x), generator=gen), 0.0
         for i in range(0, len(x), batch):
             idx = order[i:i + batch]
-            features = policy.extract_features(x[idx], policy.pi_features_extractor)
-            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
+            mean = policy.get_distribution(x[idx]).distribution.mean
             loss = (w[idx] * ((mean.clamp(-1.0, 1.0) - y[idx]) ** 2).sum(dim=1)).mean()
             optimizer.zero_grad()
             loss.backward()

@@ -145,14 +145,28 @@ def test_with_several_leaders_every_leader_of_a_lane_is_a_row(tmp_path):
     assert not np.array_equal(leaders[:, 0], leaders[:, 1])  # two leaders' own views, not one copied
 
 
-def test_a_student_without_a_numpy_copy_is_refused_by_name():
-    """The collection reads the student's actions through its numpy copy; a policy class that has
-    none (the shipped ``ppo_m3`` is an ``EgocentricPolicy``) gets a clear error, not an AttributeError."""
-    from agents.sb3 import model_env_kwargs
-    from baselines.distill import GroupJob, run_group
-    from confine_env.scenarios import make_scenario
+def test_an_egocentric_student_is_labelled_and_fitted_as_it_acts(tmp_path):
+    """The shipped ``ppo_m3`` is an ``EgocentricPolicy``, which has no numpy copy: the collection
+    reads its actions through ``predict``, the labels where the teacher keeps its base are the
+    student's own actions, and the fit moves the student's deterministic action (the leader-frame
+    mean rotated back) toward the labels."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.sb3 import SB3Policy
+    from baselines.distill import fit
 
     student = os.path.join("baselines", "models", "ppo_m3.zip")
-    sc = make_scenario(**{**model_env_kwargs(student), "horizon": 0.2})
-    with pytest.raises(ValueError, match="plain MlpPolicy student.*EgocentricPolicy"):
-        run_group(GroupJob(sc, student, None, {"horizon": 4, "candidates": 4}, 2, 0.3, 0, 0, 0, False))
+    out = str(tmp_path / "run")
+    assert main(TINY + ["--student", student, "--iterations", "1", "--radii", "0.3", "--out", out]) == 0
+    data = np.load(os.path.join(out, "data_0.npz"))
+    states, labels, corrected = data["states"], data["labels"], data["corrected"]
+    model = PPO.load(student, device="cpu")
+    own = SB3Policy(model).predict(states, deterministic=True)[0]
+    np.testing.assert_allclose(labels[~corrected], own[~corrected], atol=1e-6)
+    target = np.clip(own + 0.3, -1.0, 1.0).astype(np.float32)
+    before = np.mean((own - target) ** 2)
+    fit(model, states, target, np.ones(len(states)), 30, 1e-3, 64, 0)
+    with torch.no_grad():
+        after = np.mean((model.predict(states, deterministic=True)[0] - target) ** 2)
+    assert after < 0.5 * before
