@@ -1,4 +1,4 @@
-"""Distil the planning leader into a plain feedforward policy, DAgger-style.
+"""Distil the planning leader into a feedforward SB3 policy (MlpPolicy or EgocentricPolicy), DAgger-style.
 
 ``python -m baselines.distill --save baselines/models/ppo_distilled.zip`` (the defaults are the
 shipped recipe of ``docs/planning.md``: the student starts from ``baselines/models/ppo_case1.zip``)
