@@ -1,41 +1,54 @@
 algo: ppo
-seed: 0
-env_id: confine_env/Confine-v0
-recipe: null
+made_by: python -m baselines.distill
 hyperparams:
-  n_envs: 64
-  n_timesteps: 16000000
-  policy: EgocentricPolicy
-  n_steps: 256
-  batch_size: 4096
-  n_epochs: 5
-  gamma: 0.995
-  gae_lambda: 0.95
-  learning_rate: lin_3e-4
-  ent_coef: 0.0
-  clip_range: 0.2
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.5)
   env_kwargs:
     residual: -1
     residual_scale: 0.5
-    horizon:
-    - 2.0
-    - 2.0
-    - 30.0
-    init_radius: 0.4
-    terminate_on_violation: true
-    tracking_penalty: 0.5
     n_leaders: 3
-    leash_factor: 2.0
-    terminate_on_leash: true
-  eval_env_kwargs:
-    terminate_on_leash: false
-  use_sde: true
-  sde_sample_freq: 8
-eval_episodes: 64
-checkpoint_every: 400000
-init_from: null
-shipped: 'the 12.0M checkpoint (runs/m3/checkpoints/model_12000000_steps.zip). On 100 selection
-  episodes from the 0.4 ball (env seeds 5,000,000 ..) the run''s checkpoints from 10.8M steps on,
-  its final and its best model scored 0.82 to 0.88; the 12.0M checkpoint scored 0.88, the highest
-  (tied with the best model)'
+distill:
+  teacher: student
+  teacher_base: baselines/models/ppo_case1.zip
+  student: baselines/models/ppo_m3_ppo.zip
+  iterations: 30
+  lanes_per_radius: 64
+  radii:
+  - 0.35
+  - 0.4
+  - 0.45
+  - 0.5
+  horizon: 6.0
+  epochs: 20
+  window: 4
+  lr: 0.0003
+  batch: 4096
+  fit_threads: 1
+  seed: 0
+  workers: 2
+  planner: null
+  correction_weight: 0.0
+  selection_seed: 4000000
+  selection_samples: 400
+  selection_radius: 0.4
+selected:
+  iteration: 24
+  samples: 4427019
+  corrected: 0.2552411677886963
+  loss: 0.0350728244795518
+  selection: 0.87
+  collect_s: 28.80579710006714
+  fit_s: 20.73090887069702
+  select_s: 31.88241982460022
+  elapsed_s: 1772.6471102237701
+recipe: >-
+  (1) confine train --seed 0 --env-kwargs n_leaders=3 init_radius=0.4 leash_factor=2.0
+  terminate_on_leash=true "horizon=[2.0, 2.0, 30.0]" --hyperparams "eval_env_kwargs={terminate_on_leash: false}"
+  use_sde=True sde_sample_freq=8 policy=EgocentricPolicy learning_rate=lin_3e-4 --timesteps 16e6
+  --eval-episodes 64 --checkpoint-every 400000 --run-dir runs/m3 (7 min 36 s); (2) the selection rule of
+  ppo_m3_ppo.config.yml picks its 12.0M checkpoint, which is baselines/models/ppo_m3_ppo.zip (about 1.5 min);
+  (3) python -m baselines.distill --student baselines/models/ppo_m3_ppo.zip --iterations 30
+  --lanes-per-radius 64 --radii 0.35 0.4 0.45 0.5 --horizon 6 --fit-threads 1 --selection-radius 0.4
+  --selection-samples 400 --out runs/distill_m3 --save baselines/models/ppo_m3.zip (34 min 31 s); about 44 min in all
+shipped: >-
+  the distillation's rule: the iteration with the highest score on its 400 selection draws from the
+  0.4 ball (roa stream, seed 4,000,000, which evaluation does not draw), iteration 24 of 30 (0.870;
+  the PPO student scores 0.8175 there)
