@@ -92,6 +92,9 @@ def policy_class(name: str, env_kwargs: dict[str, Any], policy_kwargs: dict | No
     return getattr(importlib.import_module(POLICIES[name]), name)
 
 
+_EXPONENT_FLOAT = re.compile(r"[-+]?((\d+\.?\d*|\.\d+)[eE][-+]?\d+|inf)", re.IGNORECASE)
+
+
 def _parse_kv(items: list[str]) -> dict[str, Any]:
     out = {}
     for item in items:
@@ -104,12 +107,10 @@ def _parse_kv(items: list[str]) -> dict[str, Any]:
 
 def _numbers(value):
     """YAML 1.1 (PyYAML) reads ``1e-10`` as a string, since its floats need a dot: read such
-    strings, in lists and mappings too, as the numbers a user means."""
-    if isinstance(value, str):
-        try:
-            return float(value)
-        except ValueError:
-            return value
+    strings (a mantissa and an exponent, or ``inf``), in lists and mappings too, as the numbers a
+    user means. Anything else stays as YAML read it."""
+    if isinstance(value, str) and _EXPONENT_FLOAT.fullmatch(value.strip()):
+        return float(value)
     if isinstance(value, list):
         return [_numbers(v) for v in value]
     if isinstance(value, dict):

@@ -5,15 +5,18 @@ the chords of a step (:mod:`confine_env.rewards`): relative to the target, leade
 ``p = x_j - gamma`` along ``w = u dt - Delta``, with ``Delta`` the target's displacement over the
 step, and its closest approach is ``min_s |p + s w|``, ``s in [0, 1]``.
 
-With ``keepout_filter = m`` (> 0) each leader's velocity ``u`` is kept when that closest
-approach is at least ``rho = min((1 + m) R, |p|)``; otherwise the inward radial part of ``w``
-(along ``p / |p|``) is cut, by the least fraction found by bisection, so that it is. With the
-whole inward part cut the leader moves tangentially to the target and the closest approach is
-``|p| >= rho``. Where the speed bound (applied after the cut) clips that back inward, the
-velocity is pushed further outward along ``p / |p|``, towards the box corner on that side. So a
+With ``keepout_filter = m`` (> 0) each leader's velocity ``u`` (after residual mode and the
+speed bound) is kept when that closest approach is at least ``rho = min((1 + m) R, |p|)``.
+Otherwise the inward radial part of ``w`` (along ``p / |p|``) is cut, by a fraction found by
+bisection, so that it is; where the speed bound does not bind, that is the least such cut. With
+the whole inward part cut the leader moves tangentially to the target and the closest approach is
+``|p| >= rho``. The cut velocity is clipped to the speed bound again, and where that clips it back
+inward, it is pushed further outward along ``p / |p|``, towards the box corner on that side. So a
 leader that starts a step outside the keep-out disk does not enter it, and one already inside the
-margin band does not come closer. ``m`` must be positive: at ``m = 0`` the filter would aim at
-exactly R, and rounding would put some approaches 1e-16 inside it.
+margin band does not come closer, wherever some velocity within the speed bound allows that (the
+target moves slower than the bound; in every preset by a factor of 30 or more). ``m`` must be
+positive: at ``m = 0`` the filter would aim at exactly R, and rounding would put some approaches
+1e-16 inside it.
 
 Choose ``m`` below the clearance of the paper's leader. Its orbit radius is set so that its chords
 come within ``R (1 + 1e-9)`` of the target, so ``m = 1e-10`` leaves the (phased) open loop
@@ -61,7 +64,7 @@ def filter_keepout(vel: np.ndarray, leader: np.ndarray, target: np.ndarray, targ
         for j in range(vel.shape[1]):
             px = leader[0, j, b] - target[0, b]
             py = leader[1, j, b] - target[1, b]
-            r = math.hypot(px, py)
+            r = math.sqrt(px * px + py * py)  # as closest_approach measures it (hypot can differ by 1 ulp)
             if r == 0.0:
                 continue  # no direction to keep out of
             rho = min(keepout, r)
@@ -74,8 +77,8 @@ def filter_keepout(vel: np.ndarray, leader: np.ndarray, target: np.ndarray, targ
                 continue  # the closest approach is |p| itself, short of rho only by rounding
             # remove the fraction f of the inward speed, the least that keeps rho; f > 1 pushes outward,
             # needed when the speed bound clips the cut velocity back inward (f = 1 alone does not do)
-            lo, hi = 0.0, 1.0
-            for _ in range(_DOUBLINGS):
+            lo, hi = 0.0, 1.0  # if no velocity in the box keeps rho (a target faster than the bound), the last
+            for _ in range(_DOUBLINGS):  # doubling, the box corner outward, is what is left
                 if _approach(px, py, ux + hi * inward * ex, uy + hi * inward * ey, dx, dy, dt, vmax) >= rho:
                     break
                 lo, hi = hi, 2.0 * hi

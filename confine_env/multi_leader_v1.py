@@ -42,8 +42,8 @@ other keys are ignored.
 ``parallel_env(n_leaders=2, scenario="case1", render_mode=None, max_cycles=None, **overrides)``;
 ``overrides`` as for ``confine_env/Confine-v0``; ``residual=+1|-1`` makes each agent's action a
 correction to its phased open-loop leader; ``keepout_filter=m`` filters each leader's velocity so
-that it keeps ``(1 + m) R`` from the target (:mod:`confine_env.keepout_filter`). The unicycle
-follower is single-leader only.
+that it keeps ``(1 + m) R`` from the target, or does not come closer inside that band
+(:mod:`confine_env.keepout_filter`). The unicycle follower is single-leader only.
 
 ## Version History
 * v1: the observation follows the single env's order (own position, target velocity, own

@@ -309,10 +309,11 @@ class Scenario:
             policy learns a correction to the paper's controller, within the same speed bound.
         residual_scale: weight of the policy's action in residual mode [-].
         keepout_filter: ``None`` (off) or a margin ``m > 0`` [-]: a safety filter that cuts the
-            inward part of each leader's velocity relative to the target just enough that its
-            closest approach in the step stays ``>= min((1 + m) R, its distance now)``
-            (:mod:`confine_env.keepout_filter`); part of the leader's controller, applied after
-            residual mode and the speed bound.
+            inward part of each leader's velocity relative to the target (pushing it outward
+            where the speed bound binds) just enough that its closest approach in the step stays
+            ``>= min((1 + m) R, its distance now)`` (:mod:`confine_env.keepout_filter`); part of
+            the leader's controller, applied after residual mode and the speed bound, and
+            clipped to the bound again.
         n_leaders: number of leaders ``M``; every follower feels the sum of their repulsions. The
             single-agent env needs 1; the PettingZoo env takes more (in residual mode each leader
             corrects its own phased open-loop leader, phase ``phi + 2 pi j / M``).

@@ -163,6 +163,7 @@ def test_an_egocentric_student_is_labelled_and_fitted_as_it_acts(tmp_path):
     states, labels, corrected = data["states"], data["labels"], data["corrected"]
     model = PPO.load(student, device="cpu")
     own = SB3Policy(model).predict(states, deterministic=True)[0]
+    assert (~corrected).mean() > 0.5  # most labels are the base's own action (else the next line checks nothing)
     np.testing.assert_allclose(labels[~corrected], own[~corrected], atol=1e-6)
     target = np.clip(own + 0.3, -1.0, 1.0).astype(np.float32)
     before = np.mean((own - target) ** 2)

@@ -7,6 +7,7 @@ import pytest
 
 from confine_env.engine import BatchEngine
 from confine_env.keepout_filter import filter_keepout
+from confine_env.rewards import closest_approach
 from confine_env.scenarios import make_scenario
 
 R, DT, VMAX = 1.0, 0.02, 15.0
@@ -57,10 +58,25 @@ def test_an_unsafe_velocity_is_cut_to_the_margin_and_no_further(seed):
         assert np.dot(v - u, e) > 0.0  # the change is outward along p only (up to the speed bound)
 
 
-def test_a_leader_in_the_margin_band_does_not_come_closer():
-    p = np.array([1.01, 0.0])
-    v = _filtered(p, np.array([-VMAX, 3.0]), np.zeros(2), 0.05)
-    assert _chord_minimum(p, v, np.zeros(2)) == pytest.approx(1.01, abs=1e-6)
+def test_a_leader_in_the_margin_band_does_not_come_closer_and_is_not_thrown_out():
+    """Inside the band the filter keeps the distance the leader has: it cuts the inward part of the
+    chord to zero, no further (a 1-ulp mismatch between two distance formulas once sent about 3%
+    of such leaders to the outward corner of the speed box)."""
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        angle = rng.uniform(0.0, 2.0 * np.pi)
+        e = np.array([np.cos(angle), np.sin(angle)])
+        p = rng.uniform(1.0, 1.05) * e
+        u = rng.uniform(-3.0, 3.0, 2) - rng.uniform(0.1, 3.0) * e  # inward, far from the speed bound
+        d = rng.uniform(-0.002, 0.002, 2)
+        v = _filtered(p, u, d, 0.05)
+        if np.array_equal(v, u):
+            assert _chord_minimum(p, u, d, 2001) >= np.hypot(*p) - 1e-12  # it was not inward after all
+            continue
+        radial = np.dot(v * DT - d, e) / DT  # the approach loses only radial^2: 1e-8 of it is below rounding
+        assert abs(radial) < 1e-6  # the inward part cut, and nothing pushed outward
+        assert closest_approach(*p, *(p + v * DT - d)) >= np.hypot(*p) * (1.0 - 1e-15)
+        assert np.allclose(v - u, np.dot(v - u, e) * e, atol=1e-12)  # the change is along p only
 
 
 def test_under_random_actions_no_leader_enters_the_keepout_disk():

@@ -224,7 +224,8 @@ def test_key_values_read_exponent_floats_as_numbers():
     from baselines.train import _parse_kv
 
     parsed = _parse_kv(["keepout_filter=1e-10", "horizon=[2, 1e1]", "hp={a: 3e-4}", "policy=EgocentricPolicy",
-                        "learning_rate=lin_3e-4", "leash_factor=inf"])
+                        "learning_rate=lin_3e-4", "leash_factor=inf", "ent_coef=nan", "name=Infinity"])
     assert parsed == {"keepout_filter": 1e-10, "horizon": [2, 10.0], "hp": {"a": 3e-4},
-                      "policy": "EgocentricPolicy", "learning_rate": "lin_3e-4", "leash_factor": float("inf")}
+                      "policy": "EgocentricPolicy", "learning_rate": "lin_3e-4", "leash_factor": float("inf"),
+                      "ent_coef": "nan", "name": "Infinity"}  # only exponent forms and inf become numbers
     assert isinstance(parsed["keepout_filter"], float)
