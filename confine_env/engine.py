@@ -306,18 +306,17 @@ class BatchEngine:
         vel = np.empty((2, m, b))
         _leader_velocity(np.asarray(action).reshape(b, m, 2), self._base_actions, self.steps, sc.residual_scale,
                          sc.leader_max_speed, vel)
-        if sc.keepout_filter is not None:
-            target_next, _ = self.target(self.t + sc.dt)
-            filter_keepout(vel, self.leader, self.target_pos, np.ascontiguousarray(target_next, dtype=np.float64),
-                           sc.dt, (1.0 + sc.keepout_filter) * sc.physics.R, sc.leader_max_speed)
-        res = StepResult(np.empty((b, m, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
-                         np.empty(b, dtype=bool), self.cost, self.reason, self.leader_distance, self.leader_cost)
-        if self._python_target:  # evaluate it at the step's end first
+        pre_pos = pre_vel = self.target_pos  # unused by _advance unless the target is a Python trajectory
+        if self._python_target or sc.keepout_filter is not None:  # the target at the step's end, evaluated once
             theta = (self.t + sc.dt) / sc.T
             pre_pos = np.ascontiguousarray(sc.trajectory.position(theta), dtype=np.float64)
-            pre_vel = np.ascontiguousarray(sc.trajectory.derivative(theta), dtype=np.float64)
-        else:
-            pre_pos = pre_vel = self.target_pos  # unused
+            if self._python_target:
+                pre_vel = np.ascontiguousarray(sc.trajectory.derivative(theta), dtype=np.float64)
+        if sc.keepout_filter is not None:
+            filter_keepout(vel, self.leader, self.target_pos, pre_pos, sc.dt, (1.0 + sc.keepout_filter) * sc.physics.R,
+                           sc.leader_max_speed)
+        res = StepResult(np.empty((b, m, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
+                         np.empty(b, dtype=bool), self.cost, self.reason, self.leader_distance, self.leader_cost)
         status = np.zeros(b, dtype=np.int8)
         threaded = self.robot is None and self.num_threads > 1
         if threaded:  # the same kernel, its lane blocks shared among threads (opt-in)
