@@ -162,7 +162,11 @@ def _clip(x, bound):
     return min(bound, max(-bound, x)) if x == x else 0.0
 
 
-@numba.njit(inline="always")
+# The encoders run once per lane and step, so their per-lane cost counts (at N = 3 it was about a
+# tenth of a whole step). The helpers below are compiled functions, not inlined ones, and the
+# lane loop allocates nothing: inlined with array arguments into a loop with branches, numba
+# left reference-count calls on every lane (about 50 ns a lane, 4x the entries' own work).
+@numba.njit(nogil=True)
 def _put_leader(out, k, leader, leader_vel, target, j, b, s):
     out[k] = _clip((leader[0, j, b] - target[0, b]) * s.inv_R, POSITION_BOUND)
     out[k + 1] = _clip((leader[1, j, b] - target[1, b]) * s.inv_R, POSITION_BOUND)
@@ -170,16 +174,27 @@ def _put_leader(out, k, leader, leader_vel, target, j, b, s):
     out[k + 3] = _clip(leader_vel[1, j, b] * s.inv_speed, LEADER_VELOCITY_BOUND)
 
 
-@numba.njit(inline="always")
-def _put_followers(out, k, fol, target, b, s, order, key):
-    N = fol.shape[1]
-    for i in range(N):
+@numba.njit(nogil=True)
+def _sort_by_distance(fol, target, b, order, key):
+    """``order``: lane ``b``'s followers by decreasing distance from the target, ties in label
+    order. A stable insertion sort in place: for the few followers of a lane it is 3x faster
+    than numpy's argsort, which allocates on every lane."""
+    for i in range(fol.shape[1]):
         dx = fol[0, i, b] - target[0, b]
         dy = fol[1, i, b] - target[1, b]
-        key[i] = -(dx * dx + dy * dy)
-        order[i] = i
-    if s.sort:
-        order[:] = np.argsort(key, kind="mergesort")  # stable: ties keep label order
+        d2 = dx * dx + dy * dy
+        j = i
+        while j > 0 and key[j - 1] < d2:  # strictly nearer ones move back: equal keys keep their order
+            key[j] = key[j - 1]
+            order[j] = order[j - 1]
+            j -= 1
+        key[j] = d2
+        order[j] = i
+
+
+@numba.njit(nogil=True)
+def _put_followers(out, k, fol, target, b, s, order):
+    N = fol.shape[1]
     for slot in range(N):
         i = order[slot]
         o = k + _PER_FOLLOWER * slot
@@ -189,7 +204,7 @@ def _put_followers(out, k, fol, target, b, s, order, key):
         out[o + 3] = _clip(fol[3, i, b] * s.inv_velocity, POSITION_BOUND)
 
 
-@numba.njit(inline="always")
+@numba.njit(nogil=True)
 def _put_follower_set(out, k, fol, target, b, s):
     N = fol.shape[1]
     for slot in range(s.slots):
@@ -207,42 +222,51 @@ def _put_follower_set(out, k, fol, target, b, s):
 
 @numba.njit(cache=True, nogil=True)
 def encode_agents_into(fol, leader, leader_vel, target, target_vel, scales, out):
-    """Every agent's observation: ``out[b, j]`` (float32, ``(B, M, D)``) from ``fol (4, N, B)``,
-    ``leader, leader_vel (2, M, B)`` and ``target, target_vel (2, B)``."""
+    """Every agent's observation: ``out[b, j]`` (float32, C-contiguous ``(B, M, D)``) from
+    ``fol (4, N, B)``, ``leader, leader_vel (2, M, B)`` and ``target, target_vel (2, B)``."""
     N = fol.shape[1]
     M = leader.shape[1]
-    order = np.empty(N, dtype=np.int64)
+    order = np.arange(N)  # followers in label order, unless sorted per lane
     key = np.empty(N)
+    flat = out.reshape(-1)  # one view for the call: a view per row costs more than the row's entries
+    D = out.shape[2]
     for b in range(fol.shape[2]):
         for j in range(M):
-            row = out[b, j]
-            row[0] = _clip((leader[0, j, b] - target[0, b]) * scales.inv_R, POSITION_BOUND)
-            row[1] = _clip((leader[1, j, b] - target[1, b]) * scales.inv_R, POSITION_BOUND)
-            row[2] = _clip(target_vel[0, b] * scales.inv_speed, POSITION_BOUND)
-            row[3] = _clip(target_vel[1, b] * scales.inv_speed, POSITION_BOUND)
-            row[4] = _clip(leader_vel[0, j, b] * scales.inv_speed, LEADER_VELOCITY_BOUND)
-            row[5] = _clip(leader_vel[1, j, b] * scales.inv_speed, LEADER_VELOCITY_BOUND)
+            k = (b * M + j) * D
+            flat[k] = _clip((leader[0, j, b] - target[0, b]) * scales.inv_R, POSITION_BOUND)
+            flat[k + 1] = _clip((leader[1, j, b] - target[1, b]) * scales.inv_R, POSITION_BOUND)
+            flat[k + 2] = _clip(target_vel[0, b] * scales.inv_speed, POSITION_BOUND)
+            flat[k + 3] = _clip(target_vel[1, b] * scales.inv_speed, POSITION_BOUND)
+            flat[k + 4] = _clip(leader_vel[0, j, b] * scales.inv_speed, LEADER_VELOCITY_BOUND)
+            flat[k + 5] = _clip(leader_vel[1, j, b] * scales.inv_speed, LEADER_VELOCITY_BOUND)
             for m in range(1, M):
-                _put_leader(row, _HEAD + _PER_LEADER * (m - 1), leader, leader_vel, target, (j + m) % M, b, scales)
+                _put_leader(flat, k + _HEAD + _PER_LEADER * (m - 1), leader, leader_vel, target, (j + m) % M, b,
+                            scales)
             if scales.slots:
-                _put_follower_set(row, _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales)
+                _put_follower_set(flat, k + _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales)
             else:
-                _put_followers(row, _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales, order, key)
+                if scales.sort:
+                    _sort_by_distance(fol, target, b, order, key)
+                _put_followers(flat, k + _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales, order)
 
 
 @numba.njit(cache=True, nogil=True)
 def encode_state_into(fol, leader, leader_vel, target, target_vel, scales, out):
-    """The global state ``out[b]`` (float32, ``(B, S)``): every leader in label order, the target
-    velocity, then the followers (in label order unless ``scales.sort``)."""
+    """The global state ``out[b]`` (float32, C-contiguous ``(B, S)``): every leader in label order,
+    the target velocity, then the followers (in label order unless ``scales.sort``)."""
     N = fol.shape[1]
     M = leader.shape[1]
-    order = np.empty(N, dtype=np.int64)
+    order = np.arange(N)
     key = np.empty(N)
+    flat = out.reshape(-1)
+    S = out.shape[1]
     for b in range(fol.shape[2]):
-        row = out[b]
+        row = b * S
         for j in range(M):
-            _put_leader(row, _PER_LEADER * j, leader, leader_vel, target, j, b, scales)
-        k = _PER_LEADER * M
-        row[k] = _clip(target_vel[0, b] * scales.inv_speed, POSITION_BOUND)
-        row[k + 1] = _clip(target_vel[1, b] * scales.inv_speed, POSITION_BOUND)
-        _put_followers(row, k + 2, fol, target, b, scales, order, key)
+            _put_leader(flat, row + _PER_LEADER * j, leader, leader_vel, target, j, b, scales)
+        k = row + _PER_LEADER * M
+        flat[k] = _clip(target_vel[0, b] * scales.inv_speed, POSITION_BOUND)
+        flat[k + 1] = _clip(target_vel[1, b] * scales.inv_speed, POSITION_BOUND)
+        if scales.sort:
+            _sort_by_distance(fol, target, b, order, key)
+        _put_followers(flat, k + 2, fol, target, b, scales, order)

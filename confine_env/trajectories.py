@@ -69,17 +69,19 @@ def eval_series(theta, series, pos, vel):
     """Positions and ``d gamma / d theta`` ``(2, B)`` of a :class:`Series` at ``theta`` ``(B,)``."""
     for b in range(theta.shape[0]):
         th = theta[b]
-        for c in range(2):
-            p = series.offset[c] + series.slope[c] * th
-            v = series.slope[c]
-            for j in range(series.freq.shape[0]):
-                w = series.freq[j]
-                co = math.cos(w * th)
-                si = math.sin(w * th)
-                p += series.cos_amp[c, j] * co + series.sin_amp[c, j] * si
-                v += w * (series.sin_amp[c, j] * co - series.cos_amp[c, j] * si)
-            pos[c, b] = p
-            vel[c, b] = v
+        px = series.offset[0] + series.slope[0] * th
+        py = series.offset[1] + series.slope[1] * th
+        vx, vy = series.slope[0], series.slope[1]
+        for j in range(series.freq.shape[0]):
+            w = series.freq[j]
+            co = math.cos(w * th)  # shared by both axes: the trigonometry is most of the cost
+            si = math.sin(w * th)
+            px += series.cos_amp[0, j] * co + series.sin_amp[0, j] * si
+            py += series.cos_amp[1, j] * co + series.sin_amp[1, j] * si
+            vx += w * (series.sin_amp[0, j] * co - series.cos_amp[0, j] * si)
+            vy += w * (series.sin_amp[1, j] * co - series.cos_amp[1, j] * si)
+        pos[0, b], pos[1, b] = px, py
+        vel[0, b], vel[1, b] = vx, vy
 
 
 class TrigSeries(Trajectory):

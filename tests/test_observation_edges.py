@@ -65,3 +65,34 @@ def test_sorted_state_of_fewer_lanes_than_followers():
         state = engine.state()
         for b in range(lanes):
             np.testing.assert_allclose(state[b], _sorted_state(engine, b), rtol=2e-6, atol=1e-6)
+
+
+def test_sorted_followers_at_equal_distances_keep_their_label_order():
+    """The sorted encoding's order is a stable sort by decreasing distance: followers at exactly
+    the same distance from the target stay in label order, in the observation and in the state,
+    for a few followers and for many (the encoder sorts each lane in place)."""
+    from confine_env import make_scenario
+    from confine_env.engine import BatchEngine
+
+    # offsets with exactly equal squared lengths: (r, 0), (0, r), (-r, 0), (0, -r), (3 s, 4 s), ...
+    base = np.array([[1, 0], [0, 1], [-1, 0], [0, -1], [0.75, 1], [1, 0.75], [-0.75, 1], [1, -0.75]])
+    for n in (4, 40):
+        sc = make_scenario("case1", n_followers=n)
+        engine = BatchEngine(sc, 2, "sorted")
+        engine.reset(np.arange(2), [np.random.default_rng(k) for k in range(2)], {"init_radius": 0.6})
+        rng = np.random.default_rng(n)
+        for b in range(2):
+            engine.target_pos[:, b] = 0.0  # so that the offsets are the relative positions, exactly
+            offsets = base[rng.integers(0, len(base), n)] * rng.choice([0.125, 0.25, 0.5], n)[:, None]
+            engine.fol[:2, :, b] = offsets.T
+            engine.fol[2:, :, b] = rng.normal(size=(2, n))
+        obs, state = engine.observe(), engine.state()
+        for b in range(2):
+            rel = engine.fol[:2, :, b].T
+            d2 = rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1]
+            assert len(np.unique(d2)) < n  # there are ties to keep
+            order = np.argsort(-d2, kind="stable")
+            expected = np.concatenate([np.clip(rel[order] / sc.physics.R, -10, 10),
+                                       np.clip(engine.fol[2:, order, b].T / sc.velocity_scale, -10, 10)], axis=1)
+            np.testing.assert_array_equal(obs[b, 0, 6:].reshape(n, 4), expected.astype(np.float32))
+            np.testing.assert_array_equal(state[b, 6:].reshape(n, 4), expected.astype(np.float32))
