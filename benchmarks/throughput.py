@@ -11,6 +11,7 @@ yardsticks measured in the same run (these machines are noisy):
 * the single env, unwrapped, under the open loop and under random actions, and through
   ``gym.make`` (wrapped), against ``Pendulum-v1`` unwrapped, in alternating rounds;
 * ``ConfineVectorEnv.step`` under the open loop for num_envs x N, and with threads;
+* a full ``ConfineVectorEnv.reset`` of 4096 lanes, with and without a seed;
 * PPO rollout collection through ``ConfineSB3VecEnv`` against ``SubprocVecEnv`` of single envs;
 * this machine's double-precision FMA rate (a tiny compiled loop) and the fraction of it the
   kernel reaches: follower-substeps/s x ``kernels.FLOPS_PER_FOLLOWER_SUBSTEP``. The kernel may not
@@ -179,6 +180,25 @@ def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float,
             "follower_substeps_per_s": steps_rate * substeps_per_env_step * n_followers}
 
 
+def bench_reset(num_envs: int, repeats: int) -> dict:
+    """A full ``ConfineVectorEnv.reset`` of every lane, microseconds per lane (median of
+    ``repeats``): with a seed (every lane's generator is made again from the seed, then draws) and
+    without (each lane draws from its own generator)."""
+    venv = ConfineVectorEnv(num_envs=num_envs)
+    venv.reset(seed=0)
+    out = {"num_envs": num_envs}
+    for name, kwargs in (("seeded", lambda k: {"seed": k}), ("unseeded", lambda k: {})):
+        times = []
+        for k in range(repeats):
+            start = _clock()
+            venv.reset(**kwargs(k))
+            times.append(_clock() - start)
+        out[f"{name}_us_per_lane"] = 1e6 * statistics.median(times) / num_envs
+        out[f"{name}_us_per_lane_range"] = (1e6 * min(times) / num_envs, 1e6 * max(times) / num_envs)
+    venv.close()
+    return out
+
+
 def _single_stepper(wrapped: bool, stream: str = "open_loop") -> Callable[[], None]:
     kw = {"init_radius": 0.05} if stream == "open_loop" else {}
     env = gym.make(ENV_ID, **kw) if wrapped else gym.make(ENV_ID, **kw).unwrapped
@@ -295,6 +315,7 @@ def run(quick: bool = False) -> dict:
     results["fma_flops"] = fma_flops()
     results["single"] = bench_single_vs_pendulum(2 * repeats + 1, min_time)
     results["streams"] = [bench_stream(s, b, repeats, min_time) for b in (64, 4096) for s in STREAMS]
+    results["reset"] = bench_reset(4096, repeats)
     results["vector"] = []
     for n in followers_list:
         for b in num_envs_list:
@@ -310,6 +331,35 @@ def run(quick: bool = False) -> dict:
     kernel = by[("open_loop", 4096)]["follower_substeps_per_s"]
     results["kernel_fraction_of_fma_peak"] = kernel * FLOPS_PER_FOLLOWER_SUBSTEP / results["fma_flops"]
     return results
+
+
+def summary(res: dict) -> str:
+    """The README's table: the issue's measures from this run (the full tables follow it)."""
+    one, reset = res["single"], res["reset"]
+    by = {(r["stream"], r["num_envs"]): r for r in res["streams"]}
+    cart = res["cartpole_vector"][4096]
+
+    def single(name: str) -> str:
+        lo, hi = one[f"{name}_over_pendulum_range"]
+        return (f"{one[f'{name}_steps_per_s']:,.0f} env-steps/s | {one[f'{name}_over_pendulum']:.2f} x Pendulum-v1 "
+                f"({lo:.2f}-{hi:.2f})")
+
+    lines = ["| measure (one thread) | this run | against |", "|---|---|---|",
+             f"| single env, unwrapped, open loop | {single('unwrapped')} |",
+             f"| single env, unwrapped, random actions | {single('unwrapped_random')} |"]
+    for stream in STREAMS:
+        r = by[(stream, 4096)]
+        against = f"CartPoleVectorEnv: {cart:,.0f} env-steps/s"
+        if stream == "random":
+            against = f"{res['random_over_policy_4096']:.2f} x the policy's env-steps/s"
+        lines.append(f"| 4096 envs x 3 followers, {stream.replace('_', ' ')} | "
+                     f"{r['env_steps_per_s']:,.0f} env-steps/s, "
+                     f"{r['follower_substeps_per_s'] / 1e6:.1f} M follower-substeps/s | {against} |")
+    lines += [f"| full reset of {reset['num_envs']} lanes | {reset['unseeded_us_per_lane']:.1f} us per lane; "
+              f"{reset['seeded_us_per_lane']:.1f} us with a seed (every lane's generator made again) | |",
+              f"| kernel, open loop at 4096 x 3 | {100 * res['kernel_fraction_of_fma_peak']:.0f}% of the core's "
+              f"FMA peak ({res['fma_flops'] / 1e9:.1f} GFLOP/s) | 50%: its ceiling without fused multiply-adds |"]
+    return "\n".join(lines)
 
 
 def table(res: dict) -> str:
@@ -334,7 +384,12 @@ def table(res: dict) -> str:
         lines.append(f"| {r['stream']} | {r['num_envs']} x {r['n_followers']} | {r['env_steps_per_s']:,.0f} | "
                      f"{r['substeps_per_env_step']:.2f} | {r['follower_substeps_per_s'] / 1e6:,.1f} M | "
                      f"{r['episode_ends_per_env_step']:.4f} | {r['action_ms_per_step']:.2f} | {cart:,.0f} |")
+    reset = res["reset"]
     lines += ["", f"Random over shipped policy, 4096 x 3: {res['random_over_policy_4096']:.2f}. "
+              f"A full reset of {reset['num_envs']} lanes: {reset['seeded_us_per_lane']:.1f} us per lane with a "
+              f"seed ({reset['seeded_us_per_lane_range'][0]:.1f}-{reset['seeded_us_per_lane_range'][1]:.1f}), "
+              f"{reset['unseeded_us_per_lane']:.1f} us without "
+              f"({reset['unseeded_us_per_lane_range'][0]:.1f}-{reset['unseeded_us_per_lane_range'][1]:.1f}). "
               f"FMA peak of this core: {res['fma_flops'] / 1e9:.1f} GFLOP/s; the kernel (open loop, 4096 x 3, "
               f"{res['flops_per_follower_substep']} flops per follower-substep) reaches "
               f"{100 * res['kernel_fraction_of_fma_peak']:.0f}% of it (50% is its ceiling without fused "
@@ -365,7 +420,7 @@ def main(argv: list[str] | None = None) -> int:
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w") as f:
         json.dump(res, f, indent=2, default=str)
-    print(table(res))
+    print(summary(res), "", table(res), sep="\n")
     print(f"\nJSON: {args.out}")
     return 0
 
