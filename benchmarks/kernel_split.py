@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from agents.open_loop import OpenLoopLeader
-from benchmarks.throughput import fma_flops
+from benchmarks.peak import fma_flops
 from confine_env import kernels
 from confine_env.engine import BatchEngine
 from confine_env.scenarios import make_scenario

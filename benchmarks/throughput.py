@@ -13,9 +13,11 @@ yardsticks measured in the same run (these machines are noisy):
 * ``ConfineVectorEnv.step`` under the open loop for num_envs x N, and with threads;
 * a full ``ConfineVectorEnv.reset`` of 4096 lanes, with and without a seed;
 * PPO rollout collection through ``ConfineSB3VecEnv`` against ``SubprocVecEnv`` of single envs;
-* this machine's double-precision FMA rate (a tiny compiled loop) and the fraction of it the
-  kernel reaches: follower-substeps/s x ``kernels.FLOPS_PER_FOLLOWER_SUBSTEP``. The kernel may not
-  fuse a multiply and an add (it would change the results), so half the FMA rate is its ceiling.
+* this machine's double-precision FMA rate (a tiny compiled loop) and the fraction of it reached
+  (follower-substeps/s x ``kernels.FLOPS_PER_FOLLOWER_SUBSTEP``) by the env under the open loop at
+  4096 x 3, by the kernel alone and by its register step alone (:mod:`benchmarks.kernel_split`).
+  The kernel may not fuse a multiply and an add (it would change the results), so half the FMA
+  rate is its ceiling.
 
 Results go to ``--out`` (JSON) and a markdown table on stdout. Single-threaded except the
 threads row (numba kernels on one core; torch set to one thread). Timings are this thread's CPU
@@ -41,6 +43,8 @@ import numpy as np
 
 import confine_env  # noqa: F401
 from agents.open_loop import OpenLoopLeader
+from benchmarks.kernel_split import split
+from benchmarks.peak import fma_flops
 from confine_env.kernels import FLOPS_PER_FOLLOWER_SUBSTEP
 from confine_env.vector_env import ConfineVectorEnv
 
@@ -72,32 +76,6 @@ def _median_rate(fn, units_per_call: float, repeats: int, min_time: float, clock
                 break
         rates.append(calls * units_per_call / elapsed)
     return statistics.median(rates)
-
-
-# --------------------------------------------------------------------------- machine peak
-_FMA_CHAINS = 64  # independent accumulators: enough to hide the FMA latency, few enough for registers
-
-
-@numba.njit(fastmath=True, cache=True)
-def _fma_loop(n: int, m: float, c: float) -> float:
-    acc = np.empty(_FMA_CHAINS)
-    for j in range(_FMA_CHAINS):
-        acc[j] = 1.0 + 1e-3 * j
-    for _ in range(n):
-        for j in range(_FMA_CHAINS):
-            acc[j] = acc[j] * m + c  # fastmath contracts this to one fused multiply-add
-    return acc.sum()
-
-
-def fma_flops(repeats: int = 5, n: int = 2_000_000) -> float:
-    """Double-precision FLOP/s (2 per FMA) of numba's code on this core, best of ``repeats``."""
-    _fma_loop(10, 0.999, 1e-3)
-    best = 0.0
-    for _ in range(repeats):
-        start = _clock()
-        _fma_loop(n, 0.999, 1e-3)
-        best = max(best, 2 * _FMA_CHAINS * n / (_clock() - start))
-    return best
 
 
 # ------------------------------------------------------------------- the three streams
@@ -328,9 +306,20 @@ def run(quick: bool = False) -> dict:
     by = {(r["stream"], r["num_envs"]): r for r in results["streams"]}
     results["random_over_policy_4096"] = (by[("random", 4096)]["env_steps_per_s"]
                                           / by[("policy", 4096)]["env_steps_per_s"])
-    kernel = by[("open_loop", 4096)]["follower_substeps_per_s"]
-    results["kernel_fraction_of_fma_peak"] = kernel * FLOPS_PER_FOLLOWER_SUBSTEP / results["fma_flops"]
+    results["split"] = split(3)
+    per_follower_substep = {  # seconds
+        "env": 1.0 / by[("open_loop", 4096)]["follower_substeps_per_s"],
+        "kernel": 1e-9 * results["split"]["kernel_ns"] / 3,
+        "register_step": 1e-9 * results["split"]["register_step_ns"] / 3,
+    }
+    results["fraction_of_fma_peak"] = {name: FLOPS_PER_FOLLOWER_SUBSTEP / (t * results["fma_flops"])
+                                       for name, t in per_follower_substep.items()}
     return results
+
+
+def _peak_shares(res: dict) -> str:
+    share = {name: f"{100 * f:.0f}%" for name, f in res["fraction_of_fma_peak"].items()}
+    return f"env step {share['env']}, kernel {share['kernel']}, register step {share['register_step']}"
 
 
 def summary(res: dict) -> str:
@@ -357,8 +346,8 @@ def summary(res: dict) -> str:
                      f"{r['follower_substeps_per_s'] / 1e6:.1f} M follower-substeps/s | {against} |")
     lines += [f"| full reset of {reset['num_envs']} lanes | {reset['unseeded_us_per_lane']:.1f} us per lane; "
               f"{reset['seeded_us_per_lane']:.1f} us with a seed (every lane's generator made again) | |",
-              f"| kernel, open loop at 4096 x 3 | {100 * res['kernel_fraction_of_fma_peak']:.0f}% of the core's "
-              f"FMA peak ({res['fma_flops'] / 1e9:.1f} GFLOP/s) | 50%: its ceiling without fused multiply-adds |"]
+              f"| share of the core's FMA peak ({res['fma_flops'] / 1e9:.1f} GFLOP/s), open loop at 4096 x 3 | "
+              f"{_peak_shares(res)} | 50%: the ceiling without fused multiply-adds |"]
     return "\n".join(lines)
 
 
@@ -390,10 +379,12 @@ def table(res: dict) -> str:
               f"seed ({reset['seeded_us_per_lane_range'][0]:.1f}-{reset['seeded_us_per_lane_range'][1]:.1f}), "
               f"{reset['unseeded_us_per_lane']:.1f} us without "
               f"({reset['unseeded_us_per_lane_range'][0]:.1f}-{reset['unseeded_us_per_lane_range'][1]:.1f}). "
-              f"FMA peak of this core: {res['fma_flops'] / 1e9:.1f} GFLOP/s; the kernel (open loop, 4096 x 3, "
-              f"{res['flops_per_follower_substep']} flops per follower-substep) reaches "
-              f"{100 * res['kernel_fraction_of_fma_peak']:.0f}% of it (50% is its ceiling without fused "
-              "multiply-adds).", "",
+              f"FMA peak of this core: {res['fma_flops'] / 1e9:.1f} GFLOP/s; at "
+              f"{res['flops_per_follower_substep']} flops per follower-substep, open loop at 4096 x 3: "
+              f"{_peak_shares(res)} of it (50% is the ceiling without fused multiply-adds). Per "
+              f"lane-substep at N = 3 (`benchmarks.kernel_split`): register step alone "
+              f"{res['split']['register_step_ns']:.1f} ns, kernel {res['split']['kernel_ns']:.1f} ns, env step "
+              f"{res['split']['env_step_ns']:.1f} ns.", "",
               "| num_envs | N | env-steps/s | substeps per env-step | follower-substeps/s "
               "| CartPoleVectorEnv env-steps/s |",
               "|---|---|---|---|---|---|"]

@@ -184,7 +184,9 @@ def _sort_by_distance(fol, target, b, order, key):
         dy = fol[1, i, b] - target[1, b]
         d2 = dx * dx + dy * dy
         j = i
-        while j > 0 and key[j - 1] < d2:  # strictly nearer ones move back: equal keys keep their order
+        # strictly nearer ones move back, equal ones keep their order, and a NaN goes last (as in
+        # numpy's argsort)
+        while j > 0 and (key[j - 1] < d2 or (key[j - 1] != key[j - 1] and d2 == d2)):
             key[j] = key[j - 1]
             order[j] = order[j - 1]
             j -= 1
@@ -228,6 +230,8 @@ def encode_agents_into(fol, leader, leader_vel, target, target_vel, scales, out)
     M = leader.shape[1]
     order = np.arange(N)  # followers in label order, unless sorted per lane
     key = np.empty(N)
+    if not out.flags.c_contiguous:  # reshape would copy (plain Python) or fail (compiled)
+        raise ValueError("encode_agents_into: out must be C-contiguous")
     flat = out.reshape(-1)  # one view for the call: a view per row costs more than the row's entries
     D = out.shape[2]
     for b in range(fol.shape[2]):
@@ -258,6 +262,8 @@ def encode_state_into(fol, leader, leader_vel, target, target_vel, scales, out):
     M = leader.shape[1]
     order = np.arange(N)
     key = np.empty(N)
+    if not out.flags.c_contiguous:
+        raise ValueError("encode_state_into: out must be C-contiguous")
     flat = out.reshape(-1)
     S = out.shape[1]
     for b in range(fol.shape[2]):

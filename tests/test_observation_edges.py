@@ -4,6 +4,7 @@ encodes as 0 (the encoder's documented NaN rule), and values exactly at a bound 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from confine_env.env import ConfineEnv
 
@@ -96,3 +97,38 @@ def test_sorted_followers_at_equal_distances_keep_their_label_order():
                                        np.clip(engine.fol[2:, order, b].T / sc.velocity_scale, -10, 10)], axis=1)
             np.testing.assert_array_equal(obs[b, 0, 6:].reshape(n, 4), expected.astype(np.float32))
             np.testing.assert_array_equal(state[b, 6:].reshape(n, 4), expected.astype(np.float32))
+
+
+def test_a_nan_follower_is_listed_last_by_the_sorted_encoding():
+    """As numpy's argsort does with a NaN key: the other followers keep their distance order."""
+    from confine_env import make_scenario
+    from confine_env.engine import BatchEngine
+
+    engine = BatchEngine(make_scenario("case1", n_followers=4), 1, "sorted")
+    engine.reset(np.arange(1), [np.random.default_rng(0)], {"init_radius": 0.6})
+    engine.target_pos[:, 0] = 0.0
+    engine.fol[:2, :, 0] = np.array([[0.1, 0.0], [np.nan, 0.0], [0.3, 0.0], [0.2, 0.0]]).T
+    engine.fol[2, :, 0] = [1.0, 2.0, 3.0, 4.0]  # labels, visible in the velocity entries
+    engine.fol[3, :, 0] = 0.0
+    vx = engine.observe()[0, 0, 6:].reshape(4, 4)[:, 2] * engine.scenario.velocity_scale
+    np.testing.assert_allclose(vx, [3.0, 4.0, 1.0, 2.0], rtol=1e-6)
+
+
+def test_the_encoders_refuse_an_output_that_is_not_c_contiguous():
+    """They write through one flat view of ``out``: a Fortran-ordered ``out`` would be filled in
+    the wrong order and a strided one copied, so both are refused (a strided one when compiling)."""
+    from numba.core.errors import TypingError
+
+    from confine_env import make_scenario
+    from confine_env.engine import BatchEngine
+    from confine_env.observations import encode_agents_into, encode_state_into
+
+    e = BatchEngine(make_scenario("case1", n_followers=2), 2)
+    e.reset(np.arange(2), [np.random.default_rng(k) for k in range(2)])
+    args = (e.fol, e.leader, e.leader_vel, e.target_pos, e.target_vel, e._config.scales)
+    with pytest.raises(ValueError, match="C-contiguous"):
+        encode_agents_into(*args, np.empty((2, 1, e.obs_size), dtype=np.float32, order="F"))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        encode_state_into(*args, np.empty((2, e.state_size), dtype=np.float32, order="F"))
+    with pytest.raises((ValueError, TypingError)):
+        encode_agents_into(*args, np.empty((2, 1, 2 * e.obs_size), dtype=np.float32)[..., ::2])
