@@ -49,3 +49,25 @@ def test_clone_one_lane_into_many_and_leave_the_source_untouched():
     np.testing.assert_array_equal(lone.step(np.zeros((1, 2))).obs[0], out.obs[0])
     for name, value in src.snapshot().items():  # planning never changed the real episode
         np.testing.assert_array_equal(value, before[name], err_msg=name)
+
+
+@pytest.mark.parametrize("n_leaders", [1, 3])
+def test_one_lanes_info_is_that_lane_of_every_lanes_info(n_leaders):
+    """``lane_info`` (the single env's, written out key by key for speed) and ``infos`` (every
+    lane's) give the same keys, in :data:`INFO_KEYS` order, and lane b's values, with Python
+    scalars where the batch has a vector."""
+    from confine_env.engine import INFO_KEYS
+
+    engine = BatchEngine(make_scenario("case1", n_followers=2, n_leaders=n_leaders), 3)
+    engine.reset(np.arange(3), [np.random.default_rng(k) for k in range(3)])
+    engine.step(np.random.default_rng(5).uniform(-1, 1, (3, n_leaders, 2)))
+    every = engine.infos()
+    assert tuple(every) == INFO_KEYS
+    for lane in range(3):
+        one = engine.lane_info(lane)
+        assert tuple(one) == INFO_KEYS
+        for key in INFO_KEYS:
+            np.testing.assert_array_equal(one[key], every[key][lane], err_msg=key)
+            assert np.ndim(one[key]) == np.ndim(every[key]) - 1, key
+            if np.ndim(one[key]) == 0:
+                assert type(one[key]) in (float, bool, int), key
