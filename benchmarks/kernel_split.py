@@ -9,8 +9,9 @@ N = 3 followers, one thread, thread CPU time, all in one run. Per lane-substep i
   the env (the step plus the lane scheduling around it);
 * the env: ``BatchEngine.step`` (the kernel plus the observation, reward and target);
 
-and sets them against the arithmetic's ceiling: ``kernels.FLOPS_PER_FOLLOWER_SUBSTEP`` at half
-this core's FMA rate (the kernel may not fuse a multiply and an add, which would change results).
+and sets them against the arithmetic's ceiling: ``kernels.FLOPS_PER_FOLLOWER_SUBSTEP`` at this core's
+rate of separate multiplies and adds (:mod:`benchmarks.peak`; the kernel may not fuse a multiply
+and an add, which would change results), and at its FMA peak.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numba
 import numpy as np
 
 from agents.open_loop import OpenLoopLeader
-from benchmarks.peak import fma_flops
+from benchmarks.peak import fma_flops, mul_add_flops
 from confine_env import kernels
 from confine_env.engine import BatchEngine
 from confine_env.scenarios import make_scenario
@@ -38,19 +39,18 @@ def _repeat_register_step(Y0, K00, L0, h, F, rtol, atol, reps):
     """``reps`` register steps of one full block (work arrays with the scheduler's constant
     inner extents, so that LLVM vectorises the step as it does in the kernel)."""
     N = Y0.shape[0]
-    Y = np.empty((N, 4, _W))
-    K0 = np.empty((N, 4, _W))
-    YS = np.empty((N, kernels._YS_ROWS, _W))
+    Z = np.empty((N, kernels._Z_ROWS, _W))  # the state, rows 0-3, and its first stage, rows 4-7
+    ZS = np.empty((N, kernels._Z_ROWS, _W))
     L = np.empty((4, 1, _W))
     tau = np.zeros(_W)
     hs = np.empty(_W)
-    Y[:] = Y0
-    K0[:] = K00
+    Z[:, 0:4] = Y0
+    Z[:, 4:8] = K00
     L[:] = L0
     hs[:] = h
     for _ in range(reps):
-        kernels._step_registers(Y, K0, YS, L, tau, hs, _W, F, rtol, atol)
-    return YS[0, 8, 0]
+        kernels._step_registers(Z, ZS, L, tau, hs, _W, F, rtol, atol)
+    return ZS[0, 8, 0]
 
 
 def split(n_followers: int, num_envs: int = 4096, steps: int = 300, repeats: int = 3) -> dict:
@@ -116,10 +116,11 @@ def split(n_followers: int, num_envs: int = 4096, steps: int = 300, repeats: int
 
 def main(argv: list[str] | None = None) -> int:
     argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
-    flops = fma_flops()
-    ceiling_ns = 1e9 * kernels.FLOPS_PER_FOLLOWER_SUBSTEP / (flops / 2)
-    print(f"FMA rate of this core: {flops / 1e9:.1f} GFLOP/s; {kernels.FLOPS_PER_FOLLOWER_SUBSTEP} flops per "
-          f"follower-substep without fused multiply-adds: at least {ceiling_ns:.1f} ns per follower-substep.\n")
+    fused, separate = fma_flops(), mul_add_flops()
+    flops = kernels.FLOPS_PER_FOLLOWER_SUBSTEP
+    print(f"This core: {separate / 1e9:.1f} GFLOP/s with separate multiplies and adds, {fused / 1e9:.1f} with fused "
+          f"ones (its peak). At {flops} flops per follower-substep, the kernel's arithmetic takes at least "
+          f"{1e9 * flops / separate:.1f} ns per follower-substep ({1e9 * flops / fused:.1f} at the FMA peak).\n")
     print("| N | register step alone | kernel (step and scheduling) | env step (kernel, observation, reward, "
           "target) |\n|---|---|---|---|")
     for n in (1, 3):

@@ -13,11 +13,11 @@ yardsticks measured in the same run (these machines are noisy):
 * ``ConfineVectorEnv.step`` under the open loop for num_envs x N, and with threads;
 * a full ``ConfineVectorEnv.reset`` of 4096 lanes, with and without a seed;
 * PPO rollout collection through ``ConfineSB3VecEnv`` against ``SubprocVecEnv`` of single envs;
-* this machine's double-precision FMA rate (a tiny compiled loop) and the fraction of it reached
+* this core's double-precision rates from tiny compiled loops (:mod:`benchmarks.peak`): with
+  fused multiply-adds (its peak) and with separate multiplies and adds (the kernel's ceiling: it
+  may not fuse them, which would change the results), and the fraction of each reached
   (follower-substeps/s x ``kernels.FLOPS_PER_FOLLOWER_SUBSTEP``) by the env under the open loop at
   4096 x 3, by the kernel alone and by its register step alone (:mod:`benchmarks.kernel_split`).
-  The kernel may not fuse a multiply and an add (it would change the results), so half the FMA
-  rate is its ceiling.
 
 Results go to ``--out`` (JSON) and a markdown table on stdout. Single-threaded except the
 threads row (numba kernels on one core; torch set to one thread). Timings are this thread's CPU
@@ -44,7 +44,7 @@ import numpy as np
 import confine_env  # noqa: F401
 from agents.open_loop import OpenLoopLeader
 from benchmarks.kernel_split import split
-from benchmarks.peak import fma_flops
+from benchmarks.peak import fma_flops, mul_add_flops
 from confine_env.kernels import FLOPS_PER_FOLLOWER_SUBSTEP
 from confine_env.vector_env import ConfineVectorEnv
 
@@ -291,6 +291,7 @@ def run(quick: bool = False) -> dict:
                      "numpy": np.__version__, "numba": numba.__version__, "gymnasium": gym.__version__,
                      "quick": quick, "flops_per_follower_substep": FLOPS_PER_FOLLOWER_SUBSTEP}
     results["fma_flops"] = fma_flops()
+    results["mul_add_flops"] = mul_add_flops()
     results["single"] = bench_single_vs_pendulum(2 * repeats + 1, min_time)
     results["streams"] = [bench_stream(s, b, repeats, min_time) for b in (64, 4096) for s in STREAMS]
     results["reset"] = bench_reset(4096, repeats)
@@ -312,14 +313,21 @@ def run(quick: bool = False) -> dict:
         "kernel": 1e-9 * results["split"]["kernel_ns"] / 3,
         "register_step": 1e-9 * results["split"]["register_step_ns"] / 3,
     }
-    results["fraction_of_fma_peak"] = {name: FLOPS_PER_FOLLOWER_SUBSTEP / (t * results["fma_flops"])
-                                       for name, t in per_follower_substep.items()}
+    for rate in ("fma", "mul_add"):
+        results[f"fraction_of_{rate}_peak"] = {name: FLOPS_PER_FOLLOWER_SUBSTEP / (t * results[f"{rate}_flops"])
+                                               for name, t in per_follower_substep.items()}
     return results
 
 
-def _peak_shares(res: dict) -> str:
-    share = {name: f"{100 * f:.0f}%" for name, f in res["fraction_of_fma_peak"].items()}
+def _peak_shares(res: dict, rate: str) -> str:
+    share = {name: f"{100 * f:.0f}%" for name, f in res[f"fraction_of_{rate}_peak"].items()}
     return f"env step {share['env']}, kernel {share['kernel']}, register step {share['register_step']}"
+
+
+def _peaks(res: dict) -> str:
+    return (f"of the FMA peak ({res['fma_flops'] / 1e9:.1f} GFLOP/s): {_peak_shares(res, 'fma')}; of the rate "
+            f"with separate multiplies and adds, the kernel's ceiling ({res['mul_add_flops'] / 1e9:.1f} GFLOP/s): "
+            f"{_peak_shares(res, 'mul_add')}")
 
 
 def summary(res: dict) -> str:
@@ -346,8 +354,7 @@ def summary(res: dict) -> str:
                      f"{r['follower_substeps_per_s'] / 1e6:.1f} M follower-substeps/s | {against} |")
     lines += [f"| full reset of {reset['num_envs']} lanes | {reset['unseeded_us_per_lane']:.1f} us per lane; "
               f"{reset['seeded_us_per_lane']:.1f} us with a seed (every lane's generator made again) | |",
-              f"| share of the core's FMA peak ({res['fma_flops'] / 1e9:.1f} GFLOP/s), open loop at 4096 x 3 | "
-              f"{_peak_shares(res)} | 50%: the ceiling without fused multiply-adds |"]
+              f"| share of this core's arithmetic rate, open loop at 4096 x 3 | {_peaks(res)} | |"]
     return "\n".join(lines)
 
 
@@ -379,9 +386,8 @@ def table(res: dict) -> str:
               f"seed ({reset['seeded_us_per_lane_range'][0]:.1f}-{reset['seeded_us_per_lane_range'][1]:.1f}), "
               f"{reset['unseeded_us_per_lane']:.1f} us without "
               f"({reset['unseeded_us_per_lane_range'][0]:.1f}-{reset['unseeded_us_per_lane_range'][1]:.1f}). "
-              f"FMA peak of this core: {res['fma_flops'] / 1e9:.1f} GFLOP/s; at "
-              f"{res['flops_per_follower_substep']} flops per follower-substep, open loop at 4096 x 3: "
-              f"{_peak_shares(res)} of it (50% is the ceiling without fused multiply-adds). Per "
+              f"At {res['flops_per_follower_substep']} flops per follower-substep, open loop at 4096 x 3: "
+              f"{_peaks(res)}. Per "
               f"lane-substep at N = 3 (`benchmarks.kernel_split`): register step alone "
               f"{res['split']['register_step_ns']:.1f} ns, kernel {res['split']['kernel_ns']:.1f} ns, env step "
               f"{res['split']['env_step_ns']:.1f} ns.", "",

@@ -250,28 +250,32 @@ def _step_factor(q):
 
 
 # ------------------------------------------------------------ one substep of every slot, two ways
-# The scheduler's work arrays are ``[follower, row, slot]`` with constant inner extents: ``Y`` the
-# state, ``K0`` its first stage f(Y) (the last stage of the previous accepted step), ``YS`` rows
-# 0-3 the step's new state, rows 4-7 its last stage and row 8 each follower's error ratio; ``L``
-# rows 0-3 the leader's position and velocity ``[row, leader, slot]``. The stage-major path works
-# in row-major copies ``[row, follower, slot]``: LLVM vectorises its loops in that layout only
-# (measured: 2-4x slower in the other), and the register path's in the first only.
-_YS_ROWS = 9
+# The scheduler's work arrays are ``[follower, row, slot]`` with constant inner extents. ``Z`` holds
+# each slot's state, rows 0-3, and its first stage f(state), rows 4-7 (the last stage of the
+# previous accepted step: FSAL). A substep writes its result into ``ZS`` in the same layout: the
+# new state, its last stage and, in row 8, each follower's error ratio. So an accepted step's
+# result is the next ``Z`` as it stands: the scheduler overwrites the rejected slots' results with
+# their old values, then copies all of ``ZS`` into ``Z``. (Copying the accepted slots alone
+# vectorises into masked stores, which are slow on AMD's cores.) ``L`` rows 0-3 hold the leader's
+# position and velocity ``[row, leader, slot]``. The stage-major path works in row-major copies
+# ``[row, follower, slot]``: LLVM vectorises its loops in that layout only (measured: 2-4x slower
+# in the other), and the register path's in the first only.
+_Z_ROWS = 9
 
 
 @numba.njit(inline="always", error_model="numpy")
-def _step_registers(Y, K0, YS, L, tau, hs, nb, F, rtol, atol):
+def _step_registers(Z, ZS, L, tau, hs, nb, F, rtol, atol):
     """Uncoupled followers, one leader, integer alpha: a follower's seven stages stay in registers
     (the loop over slots is vectorised). The power mode is a constant here, so that no branch on
     it is left in the loop: LLVM would not vectorise a loop around a ``pow`` call. Inlined into the
     scheduler, whose work arrays have constant inner extents: LLVM then knows every stride and
     needs few overlap checks, without which it would not vectorise either."""
-    for i in range(Y.shape[0]):
+    for i in range(Z.shape[0]):
         for s in range(nb):
             h, t = hs[s], tau[s]
             px, py, vx, vy = L[0, 0, s], L[1, 0, s], L[2, 0, s], L[3, 0, s]
-            y = (Y[i, 0, s], Y[i, 1, s], Y[i, 2, s], Y[i, 3, s])
-            k0 = (K0[i, 0, s], K0[i, 1, s], K0[i, 2, s], K0[i, 3, s])
+            y = (Z[i, 0, s], Z[i, 1, s], Z[i, 2, s], Z[i, 3, s])
+            k0 = (Z[i, 4, s], Z[i, 5, s], Z[i, 6, s], Z[i, 7, s])
             # (tuples indexed by constants only: a loop over components would keep them in memory)
             z = (_lc1(y[0], h, _A21, k0[0]), _lc1(y[1], h, _A21, k0[1]),
                  _lc1(y[2], h, _A21, k0[2]), _lc1(y[3], h, _A21, k0[3]))
@@ -310,9 +314,9 @@ def _step_registers(Y, K0, YS, L, tau, hs, nb, F, rtol, atol):
             q1 = _error_ratio(_error_estimate(h, k0[1], k2[1], k3[1], k4[1], k5[1], k6[1]), y[1], z[1], rtol, atol)
             q2 = _error_ratio(_error_estimate(h, k0[2], k2[2], k3[2], k4[2], k5[2], k6[2]), y[2], z[2], rtol, atol)
             q3 = _error_ratio(_error_estimate(h, k0[3], k2[3], k3[3], k4[3], k5[3], k6[3]), y[3], z[3], rtol, atol)
-            YS[i, 0, s], YS[i, 1, s], YS[i, 2, s], YS[i, 3, s] = z
-            YS[i, 4, s], YS[i, 5, s], YS[i, 6, s], YS[i, 7, s] = k6
-            YS[i, 8, s] = max(max(q0, q1), max(q2, q3))
+            ZS[i, 0, s], ZS[i, 1, s], ZS[i, 2, s], ZS[i, 3, s] = z
+            ZS[i, 4, s], ZS[i, 5, s], ZS[i, 6, s], ZS[i, 7, s] = k6
+            ZS[i, 8, s] = max(max(q0, q1), max(q2, q3))
 
 
 @numba.njit(inline="always")
@@ -368,12 +372,12 @@ def _stage_leader(lx, ly, L, tau, hs, c, b0, b1):
 
 
 @numba.njit(inline="always")
-def _to_rows(A, out, rows, b0, b1):
-    """``out[r, i, s] = A[i, r, s]`` for rows ``< rows`` and slots ``b0 .. b1``."""
+def _to_rows(A, out, r0, rows, b0, b1):
+    """``out[r, i, s] = A[i, r0 + r, s]`` for rows ``r < rows`` and slots ``b0 .. b1``."""
     for r in range(rows):
         for i in range(A.shape[0]):
             for s in range(b0, b1):
-                out[r, i, s] = A[i, r, s]
+                out[r, i, s] = A[i, r0 + r, s]
 
 
 @numba.njit(inline="always")
@@ -386,12 +390,12 @@ def _from_rows(A, out, rows, nb):
 
 
 @_jit
-def _step_stages(Y_, K0_, YS_, Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P):
+def _step_stages(Z, ZS, Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P):
     """Stage-major: each stage is one pass over every follower of every slot, so the consensus
     coupling and several leaders see all followers' stage values. Works in the row-major copies
-    ``Y, K0, YS`` of the scheduler's ``Y_, K0_, YS_``; ``KS`` holds stages 2-6."""
-    _to_rows(Y_, Y, 4, 0, nb)
-    _to_rows(K0_, K0, 4, 0, nb)
+    ``Y, K0`` (of ``Z``'s state and first stage) and ``YS`` (of ``ZS``); ``KS`` holds stages 2-6."""
+    _to_rows(Z, Y, 0, 4, 0, nb)
+    _to_rows(Z, K0, 4, 4, 0, nb)
     k1, k2, k3, k4, k5 = KS[0], KS[1], KS[2], KS[3], KS[4]
     _comb1(YS, Y, hs, nb, _A21, K0)
     _stage_leader(lx, ly, L, tau, hs, _C2, 0, nb)
@@ -418,7 +422,7 @@ def _step_stages(Y_, K0_, YS_, Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P):
                                   _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, 1, i, b, rtol, atol)),
                               max(_error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, 2, i, b, rtol, atol),
                                   _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, 3, i, b, rtol, atol)))
-    _from_rows(YS, YS_, _YS_ROWS, nb)
+    _from_rows(YS, ZS, _Z_ROWS, nb)
 
 
 @numba.njit(inline="always")
@@ -428,27 +432,40 @@ def _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, c, i, b, rtol, atol):
     return _error_ratio(e, Y[c, i, b], YS[c, i, b], rtol, atol)
 
 
-@numba.njit(inline="always")
-def _first_stages(Y, K0, Yr, KS, L, lx, ly, tau, hs, fresh, b0, b1, P, F, registers):
-    """``K0 = f(Y)`` at the interval's start, as the stage-major path computes it, for the slots
-    ``b0 .. b1`` marked ``fresh`` (vectorised when the range is long)."""
+@numba.njit(inline="always", error_model="numpy")
+def _first_stages(Z, Yr, KS, L, lx, ly, tau, hs, fidx, n, nb, P, F, registers):
+    """``Z``'s first stage f(state), at the interval's start, of the ``n`` refilled slots ``fidx[:n]``.
+    The register path goes slot by slot in scalar code: measured faster than one vector pass over
+    all slots (its conditional stores became masked ones) or over the refilled slots gathered. The
+    stage-major path computes it in its row-major copy, for all ``nb`` slots at once when many are
+    refilled."""
     if registers:
-        for i in range(Y.shape[0]):
-            for s in range(b0, b1):
-                if fresh[s]:
-                    ts = tau[s] + 0.0 * hs[s]
-                    K0[i, 0, s], K0[i, 1, s], K0[i, 2, s], K0[i, 3, s] = _f(
-                        (Y[i, 0, s], Y[i, 1, s], Y[i, 2, s], Y[i, 3, s]), L[0, 0, s] + L[2, 0, s] * ts,
-                        L[1, 0, s] + L[3, 0, s] * ts, F, POW_INTEGER)
-    else:  # in the row-major copy, then only the fresh slots' values
-        _to_rows(Y, Yr, 4, b0, b1)
-        _stage_leader(lx, ly, L, tau, hs, 0.0, b0, b1)
-        _rhs(Yr, lx, ly, KS[0], 0, b0, b1, P)
-        for i in range(Y.shape[0]):
+        for j in range(n):
+            s = fidx[j]
+            ts = tau[s] + 0.0 * hs[s]
+            lx_s, ly_s = L[0, 0, s] + L[2, 0, s] * ts, L[1, 0, s] + L[3, 0, s] * ts
+            for i in range(Z.shape[0]):
+                Z[i, 4, s], Z[i, 5, s], Z[i, 6, s], Z[i, 7, s] = _f(
+                    (Z[i, 0, s], Z[i, 1, s], Z[i, 2, s], Z[i, 3, s]), lx_s, ly_s, F, POW_INTEGER)
+        return
+    every_slot = n * _FRESH_PASS >= nb  # one pass over all slots costs about as much as a few slots
+    if every_slot:
+        _first_stage_rows(Z, Yr, KS, L, lx, ly, tau, hs, 0, nb, P)
+    for j in range(n):
+        s = fidx[j]
+        if not every_slot:
+            _first_stage_rows(Z, Yr, KS, L, lx, ly, tau, hs, s, s + 1, P)
+        for i in range(Z.shape[0]):
             for c in range(4):
-                for s in range(b0, b1):
-                    if fresh[s]:
-                        K0[i, c, s] = KS[0, c, i, s]
+                Z[i, 4 + c, s] = KS[0, c, i, s]
+
+
+@numba.njit(inline="always")
+def _first_stage_rows(Z, Yr, KS, L, lx, ly, tau, hs, b0, b1, P):
+    """The stage-major path's f of the states of slots ``b0 .. b1``, into ``KS[0]``."""
+    _to_rows(Z, Yr, 0, 4, b0, b1)
+    _stage_leader(lx, ly, L, tau, hs, 0.0, b0, b1)
+    _rhs(Yr, lx, ly, KS[0], 0, b0, b1, P)
 
 
 # ------------------------------------------------------------------ scheduling lanes on slots
@@ -462,13 +479,12 @@ def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 
     N, M, W = fol.shape[1], lpos.shape[1], _BLOCK
     registers = not P.coupled and M == 1 and P.power_mode == POW_INTEGER
     F, rtol, atol = _force(P), P.rtol, P.atol
-    Y = np.empty((N, 4, W))
-    K0 = np.empty((N, 4, W))
-    YS = np.empty((N, _YS_ROWS, W))
+    Z = np.empty((N, _Z_ROWS, W))
+    ZS = np.empty((N, _Z_ROWS, W))
     Ns = 0 if registers else N  # the stage-major path's row-major copies and stages 2-6
     Yr = np.empty((4, Ns, W))
     K0r = np.empty((4, Ns, W))
-    YSr = np.empty((_YS_ROWS, Ns, W))
+    YSr = np.empty((_Z_ROWS, Ns, W))
     KS = np.empty((5, 4, Ns, W))
     L = np.empty((4, M, W))
     lx = np.empty((M, W))
@@ -481,37 +497,38 @@ def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 
     count = np.empty(W, dtype=np.int64)
     lane = np.empty(W, dtype=np.int64)
     done = np.zeros(W, dtype=np.bool_)
-    fresh = np.zeros(W, dtype=np.bool_)  # refilled slots whose first stage is still to compute
+    fresh = np.empty(W, dtype=np.int64)  # refilled slots whose first stage is still to compute
     nb = 0
     waiting = lo
     while nb < W and waiting < hi:  # the first lanes fill the slots
-        _load_lane(fol, lpos, lvel, dt, h, Y, L, tau, hs, hl, count, lane, done, nb, waiting)
-        fresh[nb] = True
+        _load_lane(fol, lpos, lvel, dt, h, Z, L, tau, hs, hl, count, lane, done, nb, waiting)
+        fresh[nb] = nb
         nb += 1
         waiting += 1
-    _first_stages(Y, K0, Yr, KS, L, lx, ly, tau, hs, fresh, 0, nb, P, F, registers)
-    for s in range(nb):
-        fresh[s] = False
+    _first_stages(Z, Yr, KS, L, lx, ly, tau, hs, fresh, nb, nb, P, F, registers)
     while nb > 0:
         for s in range(nb):
             hs[s] = min(hl[s], dt - tau[s])
         if registers:
-            _step_registers(Y, K0, YS, L, tau, hs, nb, F, rtol, atol)
+            _step_registers(Z, ZS, L, tau, hs, nb, F, rtol, atol)
         else:
-            _step_stages(Y, K0, YS, Yr, K0r, YSr, KS, L, lx, ly, tau, hs, nb, P)
+            _step_stages(Z, ZS, Yr, K0r, YSr, KS, L, lx, ly, tau, hs, nb, P)
         for s in range(nb):
             err[s] = 0.0
         for i in range(N):
             for s in range(nb):
-                err[s] = max(err[s], YS[i, 8, s])
+                err[s] = max(err[s], ZS[i, 8, s])
         for s in range(nb):
             fac[s] = _step_factor(err[s])
-        for i in range(N):
-            for c in range(4):
+        for s in range(nb):
+            if not err[s] <= 1.0:  # rejected: the slot keeps its state and first stage
+                for i in range(N):
+                    for r in range(8):
+                        ZS[i, r, s] = Z[i, r, s]
+        for i in range(N):  # (unconditional: a conditional copy vectorises into slow masked stores)
+            for r in range(8):
                 for s in range(nb):
-                    if err[s] <= 1.0:  # accepted
-                        Y[i, c, s] = YS[i, c, s]
-                        K0[i, c, s] = YS[i, 4 + c, s]
+                    Z[i, r, s] = ZS[i, r, s]
         for s in range(nb):
             count[s] += 1
             b = lane[s]
@@ -523,7 +540,7 @@ def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 
                 if finished:
                     for i in range(N):
                         for c in range(4):
-                            fol[c, i, b] = Y[i, c, s]
+                            fol[c, i, b] = Z[i, c, s]
                     h[b] = min(hl[s], dt)
                     substeps[b] = count[s]
                     done[s] = True
@@ -540,32 +557,25 @@ def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 
             if not done[s]:
                 s += 1
             elif waiting < hi:
-                _load_lane(fol, lpos, lvel, dt, h, Y, L, tau, hs, hl, count, lane, done, s, waiting)
-                fresh[s] = True
+                _load_lane(fol, lpos, lvel, dt, h, Z, L, tau, hs, hl, count, lane, done, s, waiting)
+                fresh[n_fresh] = s
                 n_fresh += 1
                 waiting += 1
                 s += 1
             else:
                 nb -= 1
                 if s < nb:  # move the last slot here (it may be finished too: look again)
-                    _move_slot(Y, K0, L, tau, hl, count, lane, done, nb, s)
+                    _move_slot(Z, L, tau, hl, count, lane, done, nb, s)
         if n_fresh > 0:
-            if n_fresh * _FRESH_PASS >= nb:  # one vector pass costs about as much as a few slots
-                _first_stages(Y, K0, Yr, KS, L, lx, ly, tau, hs, fresh, 0, nb, P, F, registers)
-            else:
-                for s in range(nb):
-                    if fresh[s]:
-                        _first_stages(Y, K0, Yr, KS, L, lx, ly, tau, hs, fresh, s, s + 1, P, F, registers)
-            for s in range(nb):
-                fresh[s] = False
+            _first_stages(Z, Yr, KS, L, lx, ly, tau, hs, fresh, n_fresh, nb, P, F, registers)
 
 
 @numba.njit(inline="always")
-def _load_lane(fol, lpos, lvel, dt, h, Y, L, tau, hs, hl, count, lane, done, s, b):
-    """Lane ``b`` into slot ``s``, at the start of its interval."""
+def _load_lane(fol, lpos, lvel, dt, h, Z, L, tau, hs, hl, count, lane, done, s, b):
+    """Lane ``b`` into slot ``s``, at the start of its interval (its first stage is still to compute)."""
     for i in range(fol.shape[1]):
         for c in range(4):
-            Y[i, c, s] = fol[c, i, b]
+            Z[i, c, s] = fol[c, i, b]
     for j in range(lpos.shape[1]):
         for c in range(2):
             L[c, j, s] = lpos[c, j, b]
@@ -579,11 +589,10 @@ def _load_lane(fol, lpos, lvel, dt, h, Y, L, tau, hs, hl, count, lane, done, s, 
 
 
 @numba.njit(inline="always")
-def _move_slot(Y, K0, L, tau, hl, count, lane, done, src, dst):
-    for i in range(Y.shape[0]):
-        for c in range(4):
-            Y[i, c, dst] = Y[i, c, src]
-            K0[i, c, dst] = K0[i, c, src]
+def _move_slot(Z, L, tau, hl, count, lane, done, src, dst):
+    for i in range(Z.shape[0]):
+        for r in range(8):
+            Z[i, r, dst] = Z[i, r, src]
     for c in range(4):
         for j in range(L.shape[1]):
             L[c, j, dst] = L[c, j, src]

@@ -3,7 +3,11 @@ from breaking unnoticed)."""
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
+
 from benchmarks.kernel_split import split
+from benchmarks.peak import _ROUNDS, _chain_loop, arithmetic_rate
 from benchmarks.throughput import bench_reset
 
 
@@ -18,3 +22,15 @@ def test_bench_reset_reports_both_kinds_of_reset():
     for kind in ("seeded", "unseeded"):
         lo, hi = r[f"{kind}_us_per_lane_range"]
         assert 0 < lo <= r[f"{kind}_us_per_lane"] <= hi
+
+
+def test_the_peak_loops_compute_their_recurrence_fused_or_not():
+    """The yardstick loops do the arithmetic they count: the same sums as numpy's recurrence."""
+    m, c = 0.999, 1e-3
+    for fused in (False, True):
+        loop = _chain_loop(8, fused)
+        x = 1.0 + 1e-3 * (np.arange(8)[:, None] + np.arange(64)[None, :])
+        for _ in range(3 * _ROUNDS):
+            x = x * m + c
+        assert loop(3, m, c) == pytest.approx(x.sum(), rel=1e-12)
+    assert arithmetic_rate(False, repeats=1, seconds=0.001) > 0
