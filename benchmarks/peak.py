@@ -7,27 +7,31 @@ On a core whose adders are separate from its multipliers (AMD's Zen) the second 
 as the first; on one where both share the same two ports (Intel's Skylake) it is half.
 
 Each loop keeps its chains of ``x <- x m + c`` in registers: a block of 64 slots, vectorised over
-the slots as the kernel is, with ``k`` independent chains a slot to hide the latency. How many
-chains it takes depends on the core, so each rate is the best over a few ``k``. (An earlier loop
-kept its accumulators in an array; on AMD's Zen 3 LLVM spilled them and it read 27 GFLOP/s where
-these read 41 and 46.)
+the slots as the kernel is, with independent chains a slot to hide the latency and a few rounds
+of them a slot visit. Which shape reaches the peak depends on the core and on how LLVM unrolls
+it, so each rate is the best over a few shapes. (An earlier loop kept its accumulators in an
+array; on AMD's Zen 3 LLVM spilled them, and it read 27 to 29 GFLOP/s for the FMA rate where
+these loops read 43 to 46, for the FMA rate and for separate multiplies and adds alike.)
 """
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numba
 import numpy as np
 
 _SLOTS = 64
-_CHAIN_COUNTS = (8, 10, 12, 16)
-_ROUNDS = 4  # multiply-adds a chain per slot visit (the loop over them unrolls)
+_SHAPES = ((8, 4), (8, 8), (8, 16), (12, 4), (12, 8))  # (chains a slot, rounds a slot visit)
 
 
-def _chain_loop(chains: int, fused: bool):
-    """A compiled ``loop(n, m, c)``: ``n`` passes over the slots, ``_ROUNDS`` multiply-adds on
-    each of ``chains`` register chains a slot. Written out, as numba cannot unroll over names."""
+@functools.cache
+def _chain_loop(chains: int, rounds: int, fused: bool):
+    """A compiled ``loop(n, m, c)``: ``n`` passes over the slots, ``rounds`` multiply-adds on each
+    of ``chains`` register chains a slot. Written out, as numba cannot unroll over names."""
+    if not (isinstance(chains, int) and isinstance(rounds, int) and chains > 0 and rounds > 0):
+        raise ValueError(f"chains and rounds must be positive ints, got {chains!r} and {rounds!r}")
     xs = ", ".join(f"x{j}" for j in range(chains))
     row = ", ".join(f"X[{j}, s]" for j in range(chains))
     step = "; ".join(f"x{j} = x{j} * m + c" for j in range(chains))
@@ -40,24 +44,24 @@ def loop(n, m, c):
     for _ in range(n):
         for s in range({_SLOTS}):
             {xs} = {row}
-            for _r in range({_ROUNDS}):
+            for _r in range({rounds}):
                 {step}
             {row} = {xs}
     return X.sum()
 """
-    namespace = {"np": np}
+    namespace = {"np": np, "__name__": __name__}
     exec(source, namespace)  # noqa: S102 (our own source, built above)
     return numba.njit(fastmath=fused, error_model="numpy")(namespace["loop"])
 
 
 def arithmetic_rate(fused: bool, repeats: int = 5, seconds: float = 0.05) -> float:
     """Double-precision FLOP/s of this core (2 per multiply-add, fused or not), best over the
-    chain counts and ``repeats`` runs of about ``seconds`` each (this thread's CPU time)."""
+    loop shapes and ``repeats`` runs of about ``seconds`` each (this thread's CPU time)."""
     best = 0.0
-    for chains in _CHAIN_COUNTS:
-        loop = _chain_loop(chains, fused)
+    for chains, rounds in _SHAPES:
+        loop = _chain_loop(chains, rounds, fused)
         loop(1, 0.999, 1e-3)
-        flops_per_pass = 2 * chains * _ROUNDS * _SLOTS
+        flops_per_pass = 2 * chains * rounds * _SLOTS
         start = time.thread_time()
         loop(1000, 0.999, 1e-3)
         passes = max(1000, int(seconds / max(time.thread_time() - start, 1e-9) * 1000))

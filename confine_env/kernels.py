@@ -90,7 +90,7 @@ _E1, _E3, _E4, _E5, _E6, _E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 3392
 # fraction of peak uses it.
 FLOPS_PER_FOLLOWER_SUBSTEP = 6 * 25 + 4 * 46 + 5 * 6 + 4 * 15
 _BLOCK = 64  # slots integrated together: a block's work arrays stay in the L1 cache for small N
-_FRESH_PASS = 16  # refilled slots get their first stage in one vector pass when >= 1 / this of all
+_FRESH_PASS = 16  # stage-major path: refilled slots' first stages in one pass over all when >= 1 / this
 
 
 class KernelParams(NamedTuple):
@@ -255,11 +255,11 @@ def _step_factor(q):
 # previous accepted step: FSAL). A substep writes its result into ``ZS`` in the same layout: the
 # new state, its last stage and, in row 8, each follower's error ratio. So an accepted step's
 # result is the next ``Z`` as it stands: the scheduler overwrites the rejected slots' results with
-# their old values, then copies all of ``ZS`` into ``Z``. (Copying the accepted slots alone
-# vectorises into masked stores, which are slow on AMD's cores.) ``L`` rows 0-3 hold the leader's
-# position and velocity ``[row, leader, slot]``. The stage-major path works in row-major copies
-# ``[row, follower, slot]``: LLVM vectorises its loops in that layout only (measured: 2-4x slower
-# in the other), and the register path's in the first only.
+# their old values, then copies rows 0-7 of ``ZS`` into ``Z`` (whose row 8 goes unused). Copying
+# the accepted slots alone vectorises into masked stores, which are slow on AMD's cores. ``L``
+# rows 0-3 hold the leader's position and velocity ``[row, leader, slot]``. The stage-major path
+# works in row-major copies ``[row, follower, slot]``: LLVM vectorises its loops in that layout
+# only (measured: 2-4x slower in the other), and the register path's in the first only.
 _Z_ROWS = 9
 
 
@@ -497,7 +497,7 @@ def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 
     count = np.empty(W, dtype=np.int64)
     lane = np.empty(W, dtype=np.int64)
     done = np.zeros(W, dtype=np.bool_)
-    fresh = np.empty(W, dtype=np.int64)  # refilled slots whose first stage is still to compute
+    fresh = np.empty(W, dtype=np.int64)  # its first n_fresh: the refilled slots, first stage still to compute
     nb = 0
     waiting = lo
     while nb < W and waiting < hi:  # the first lanes fill the slots

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from benchmarks.kernel_split import split
-from benchmarks.peak import _ROUNDS, _chain_loop, arithmetic_rate
+from benchmarks.peak import _chain_loop, arithmetic_rate
 from benchmarks.throughput import bench_reset
 
 
@@ -25,12 +25,12 @@ def test_bench_reset_reports_both_kinds_of_reset():
 
 
 def test_the_peak_loops_compute_their_recurrence_fused_or_not():
-    """The yardstick loops do the arithmetic they count: the same sums as numpy's recurrence."""
+    """The yardstick loops compute the recurrence they count: the same sums as numpy's."""
     m, c = 0.999, 1e-3
     for fused in (False, True):
-        loop = _chain_loop(8, fused)
+        loop = _chain_loop(8, 4, fused)
         x = 1.0 + 1e-3 * (np.arange(8)[:, None] + np.arange(64)[None, :])
-        for _ in range(3 * _ROUNDS):
+        for _ in range(3 * 4):
             x = x * m + c
         assert loop(3, m, c) == pytest.approx(x.sum(), rel=1e-12)
     assert arithmetic_rate(False, repeats=1, seconds=0.001) > 0
