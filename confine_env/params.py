@@ -48,9 +48,14 @@ def as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:
         raise ValueError(f"{name} must be a float array of shape {shape}, got {value!r}") from exc
     if arr.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
+    # np.isfinite(arr).all() costs about 1.5 us at any size; a single env's action has 2 numbers
+    small = arr.size <= _SMALL
+    if not (all(map(math.isfinite, arr.ravel().tolist())) if small else np.isfinite(arr).all()):
         raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
     return arr
+
+
+_SMALL = 16  # arrays up to this size are checked element by element in Python
 
 
 GRAPH_NAMES = ("none", "ring", "complete")

@@ -6,11 +6,12 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import confine_env.scenarios as scenarios_module
 from confine_env import make_scenario, scenario_names
-from confine_env.params import Integrator, Physics, RewardOptions, Robot, Scenario
+from confine_env.params import Integrator, Physics, RewardOptions, Robot, Scenario, as_finite
 from confine_env.scenarios import ROBOTS, flat_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -86,3 +87,16 @@ def test_paper_leader_fits_default_speed_bounds_with_margin():
 def test_laplacian():
     lap = Physics(graph=((0, 1), (1, 2))).laplacian(3)
     assert lap.tolist() == [[1, -1, 0], [-1, 2, -1], [0, -1, 1]]
+
+
+@pytest.mark.parametrize("size", [1, 2, 16, 17, 100])
+def test_as_finite_refuses_nan_and_inf_at_any_size_and_place(size):
+    """Small arrays are checked element by element, large ones by numpy: both refuse the same."""
+    for bad in (np.nan, np.inf, -np.inf):
+        for place in {0, size // 2, size - 1}:
+            value = np.zeros(size)
+            value[place] = bad
+            with pytest.raises(ValueError, match="x must be finite"):
+                as_finite(value, (size,), "x")
+    value = np.full(size, np.finfo(np.float64).max)
+    np.testing.assert_array_equal(as_finite(value, (size,), "x"), value)
