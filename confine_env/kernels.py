@@ -433,15 +433,15 @@ def _error_ratio_at(Y, K0, k2, k3, k4, k5, YS, hs, c, i, b, rtol, atol):
 
 
 @numba.njit(inline="always", error_model="numpy")
-def _first_stages(Z, Yr, KS, L, lx, ly, tau, hs, fidx, n, nb, P, F, registers):
-    """``Z``'s first stage f(state), at the interval's start, of the ``n`` refilled slots ``fidx[:n]``.
+def _first_stages(Z, Yr, KS, L, lx, ly, tau, hs, fresh, n, nb, P, F, registers):
+    """``Z``'s first stage f(state), at the interval's start, of the ``n`` refilled slots ``fresh[:n]``.
     The register path goes slot by slot in scalar code: measured faster than one vector pass over
     all slots (its conditional stores became masked ones) or over the refilled slots gathered. The
     stage-major path computes it in its row-major copy, for all ``nb`` slots at once when many are
     refilled."""
     if registers:
         for j in range(n):
-            s = fidx[j]
+            s = fresh[j]
             ts = tau[s] + 0.0 * hs[s]
             lx_s, ly_s = L[0, 0, s] + L[2, 0, s] * ts, L[1, 0, s] + L[3, 0, s] * ts
             for i in range(Z.shape[0]):
@@ -452,7 +452,7 @@ def _first_stages(Z, Yr, KS, L, lx, ly, tau, hs, fidx, n, nb, P, F, registers):
     if every_slot:
         _first_stage_rows(Z, Yr, KS, L, lx, ly, tau, hs, 0, nb, P)
     for j in range(n):
-        s = fidx[j]
+        s = fresh[j]
         if not every_slot:
             _first_stage_rows(Z, Yr, KS, L, lx, ly, tau, hs, s, s + 1, P)
         for i in range(Z.shape[0]):
