@@ -40,6 +40,9 @@ def check_range(name: str, value, low=None, high=None, *, low_open=False, high_o
         raise ValueError(f"{name} must be {kind} in {rng}, got {value!r}")
 
 
+_CHECKED_IN_PYTHON = 16  # as_finite checks arrays up to this size element by element
+
+
 def as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:
     """``value`` as a float64 array of ``shape``; ``ValueError`` naming ``name`` otherwise."""
     try:
@@ -49,13 +52,13 @@ def as_finite(value, shape: tuple[int, ...], name: str) -> np.ndarray:
     if arr.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got shape {arr.shape}")
     # np.isfinite(arr).all() costs about 1.5 us at any size; a single env's action has 2 numbers
-    small = arr.size <= _SMALL
-    if not (all(map(math.isfinite, arr.ravel().tolist())) if small else np.isfinite(arr).all()):
+    if arr.size <= _CHECKED_IN_PYTHON:
+        finite = all(map(math.isfinite, arr.ravel().tolist()))
+    else:
+        finite = bool(np.isfinite(arr).all())
+    if not finite:
         raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
     return arr
-
-
-_SMALL = 16  # arrays up to this size are checked element by element in Python
 
 
 GRAPH_NAMES = ("none", "ring", "complete")
