@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import glob
+import json
 import os
 import re
 import shlex
@@ -244,7 +245,10 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     checkpoint = CheckpointCallback(save_freq, ckpt_dir, name_prefix="model", save_vecnormalize=True,
                                     save_replay_buffer=cls is SAC)
     evaluation = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=save_freq,
-                              best_model_save_path=os.path.join(run_dir, "best"), deterministic=True, verbose=0)
+                              best_model_save_path=os.path.join(run_dir, "best"), deterministic=True, verbose=0,
+                              callback_on_new_best=_selection_recorder(run_dir))
+    if last is not None:  # a resumed run keeps the best so far unless a later model beats it
+        evaluation.best_mean_reward = selection_record(run_dir).get("mean_reward", -float("inf"))
 
     def save_now(tag: str) -> None:
         # the same names as CheckpointCallback, so that --resume finds either
@@ -269,7 +273,37 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     if model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().save(os.path.join(run_dir, "vecnormalize.pkl"))
     save_now("finished")
+    record = selection_record(run_dir)
+    if record:
+        print(f"selected model: {os.path.join(run_dir, 'best', 'best_model.zip')} ({record['steps']} steps, "
+              f"mean return {record['mean_reward']:.1f} on {eval_episodes} selection episodes)")
     return run_dir
+
+
+def selection_record(run_dir: str) -> dict[str, Any]:
+    """``best/selection.json`` of a run: the selected model's ``steps`` and ``mean_reward``, or ``{}``."""
+    path = os.path.join(run_dir, "best", "selection.json")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        return json.load(f)
+
+
+def _selection_recorder(run_dir: str):
+    """EvalCallback's ``callback_on_new_best``: writes ``best/selection.json``, so that ``--resume``
+    knows the score to beat and the run folder says which checkpoint won."""
+    from stable_baselines3.common.callbacks import BaseCallback  # SB3 loads only when training
+
+    class RecordSelection(BaseCallback):
+        def _on_step(self) -> bool:
+            path = os.path.join(run_dir, "best", "selection.json")
+            record = {"steps": int(self.parent.num_timesteps), "mean_reward": float(self.parent.best_mean_reward)}
+            with open(path + ".tmp", "w") as f:
+                json.dump(record, f)
+            os.replace(path + ".tmp", path)  # a kill mid-write leaves the previous record
+            return True
+
+    return RecordSelection()
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:

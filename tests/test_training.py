@@ -1,11 +1,12 @@
 """SB3 training scripts: smoke run, save/load, resume after a kill, rl-zoo3, the shipped model.
 
-The documented full training run (``confine train --seed 0``) is a CI stage of its own, with the
-README's success interval asserted: ``tools/training_recipe.py``."""
+The documented full training run (``confine train --seed 0``) is a CI stage of its own, its
+selected model held to the shipped model's lower 95% bound: ``tools/training_recipe.py``."""
 
 from __future__ import annotations
 
 import glob
+import json
 import os
 import pickle
 import signal
@@ -77,6 +78,37 @@ def test_resume_after_kill(tmp_path):
     assert model.num_timesteps >= 20000
     with open(os.path.join(run, "command.txt")) as f:
         assert f.read().count("confine train") == 2
+
+
+def test_a_resumed_run_keeps_its_selected_model_unless_a_later_one_beats_it(tmp_path):
+    """``best/selection.json`` records the selected checkpoint; ``--resume`` starts from its score.
+    With the record raised out of reach, the resumed half never replaces the selected model."""
+    import yaml
+
+    run = str(tmp_path / "run")
+    kwargs = dict(n_envs=8, eval_episodes=2, checkpoint_every=512, progress=False, hyperparams=SMALL,
+                  env_kwargs={"horizon": 1.0})
+    train("ppo", seed=0, timesteps=1024, run_dir=run, **kwargs)
+    record_path = os.path.join(run, "best", "selection.json")
+    with open(record_path) as f:
+        record = json.load(f)
+    assert record["steps"] in (512, 1024) and np.isfinite(record["mean_reward"])
+    with open(os.path.join(run, "best", "best_model.zip"), "rb") as f:
+        selected = f.read()
+    with open(record_path, "w") as f:
+        json.dump({"steps": record["steps"], "mean_reward": 1e12}, f)
+    config_path = os.path.join(run, "config.yml")
+    with open(config_path) as f:
+        config = yaml.safe_load(f)
+    config["hyperparams"]["n_timesteps"] = 3072
+    with open(config_path, "w") as f:
+        yaml.safe_dump(config, f, sort_keys=False)
+    train(resume=run, progress=False)
+    assert PPO.load(os.path.join(run, "model.zip"), device="cpu").num_timesteps >= 3072
+    with open(os.path.join(run, "best", "best_model.zip"), "rb") as f:
+        assert f.read() == selected
+    with open(record_path) as f:
+        assert json.load(f)["mean_reward"] == 1e12
 
 
 def test_rl_zoo3_tiny_run(tmp_path):
