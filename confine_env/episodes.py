@@ -26,6 +26,7 @@ from gymnasium.vector import AutoresetMode
 
 from confine_env.engine import BatchEngine
 from confine_env.params import Scenario
+from confine_env.seeding import seeded_generators
 
 __all__ = ["AUTORESET_MODES", "BatchStep", "EpisodeBatch", "as_autoreset_mode", "lane_seeds"]
 
@@ -90,9 +91,9 @@ class EpisodeBatch:
         if mask.shape != (self.num_envs,):
             raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}")
         seeds = lane_seeds(seed, self.num_envs)
-        for lane in np.flatnonzero(mask):
-            if seeds[lane] is not None:
-                self._rngs[lane] = seeding.np_random(seeds[lane])[0]
+        seeded = [lane for lane in np.flatnonzero(mask) if seeds[lane] is not None]
+        for lane, rng in zip(seeded, seeded_generators([seeds[lane] for lane in seeded])):
+            self._rngs[lane] = rng
         self._reset_lanes(mask, options)
         return self.engine.observe(), self.engine.infos()
 
