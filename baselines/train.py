@@ -3,8 +3,9 @@
 A run folder (``--run-dir``, default ``runs/<algo>_<scenario>_s<seed>``) holds everything needed
 to trace and continue a result: ``config.yml`` (hyperparameters and arguments), ``command.txt``,
 ``checkpoints/`` (model, VecNormalize statistics, SAC replay buffer), TensorBoard logs in ``tb/``,
-the best model by held-out evaluation in ``best/``, and the final ``model.zip``
-(+ ``vecnormalize.pkl``). ``--resume RUN_DIR`` continues from the last checkpoint; an interrupt
+the model selection's pick in ``best/`` (``best_model.zip``, the best checkpoint on episodes that
+neither training nor evaluation draws; ``selection.json`` names its step and score), and the final
+``model.zip`` (+ ``vecnormalize.pkl``). ``--resume RUN_DIR`` continues from the last checkpoint; an interrupt
 (Ctrl-C or SIGTERM) writes a checkpoint before exiting, so no finished work is lost.
 
 Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (rl-zoo3's format, keyed by env
@@ -296,6 +297,9 @@ def _selection_recorder(run_dir: str):
 
     class RecordSelection(BaseCallback):
         def _on_step(self) -> bool:
+            vec_normalize = self.model.get_vec_normalize_env()
+            if vec_normalize is not None:  # the statistics the selected model ran with, beside it for its loader
+                vec_normalize.save(os.path.join(run_dir, "best", "vecnormalize.pkl"))
             path = os.path.join(run_dir, "best", "selection.json")
             record = {"steps": int(self.parent.num_timesteps), "mean_reward": float(self.parent.best_mean_reward)}
             with open(path + ".tmp", "w") as f:

@@ -41,8 +41,11 @@ def test_ppo_smoke_run_saves_the_trained_policy_and_its_normalisation(tmp_path):
                      env_kwargs={"horizon": 1.0})
 
     path = run(1, "a")
-    for name in ("config.yml", "command.txt", "model.zip", "vecnormalize.pkl"):
+    for name in ("config.yml", "command.txt", "model.zip", "vecnormalize.pkl", "best/best_model.zip",
+                 "best/vecnormalize.pkl", "best/selection.json"):
         assert os.path.exists(os.path.join(path, name)), name
+    selected = load_sb3_policy(os.path.join(path, "best", "best_model.zip"))
+    assert selected.obs_rms is not None  # the selected model finds its statistics beside it
     policy = load_sb3_policy(os.path.join(path, "model.zip"))
     assert policy.model.num_timesteps >= 1024
     stats = VecNormalize.load(os.path.join(path, "vecnormalize.pkl"), DummyVecEnv([lambda: ConfineEnv()]))
