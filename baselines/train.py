@@ -179,6 +179,9 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
         with open(os.path.join(run_dir, "config.yml")) as f:
             config = yaml.safe_load(f)
         algo, seed = config["algo"], config["seed"]
+        # the run goes on as it started: its selection scores stay comparable with the record's
+        eval_episodes = config.get("eval_episodes", eval_episodes)
+        checkpoint_every = config.get("checkpoint_every", checkpoint_every)
     else:
         if algo not in algos:
             raise ValueError(f"algo must be one of {sorted(algos)}, got {algo!r}")

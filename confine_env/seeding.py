@@ -30,6 +30,7 @@ _MIX_MULT_L, _MIX_MULT_R = np.uint32(0xCA01F9DD), np.uint32(0x4973F715)
 _XSHIFT = np.uint32(16)
 _POOL = 4
 _FAST_LIMIT = 2**64  # seeds below this are one or two 32-bit words of entropy
+_FEWEST = 16  # the array arithmetic costs about what 16 Gymnasium seedings do: fewer go one by one
 
 
 class _Hash:
@@ -57,10 +58,11 @@ def seed_words(seeds: np.ndarray) -> np.ndarray:
     with np.errstate(over="ignore"):  # uint32 arithmetic wraps, as in the Cython original
         low = (seeds & np.uint64(0xFFFFFFFF)).astype(np.uint32)
         high = (seeds >> np.uint64(32)).astype(np.uint32)
-        two_words = high > 0  # the entropy is [low, high]; else just [low]
         zero = np.zeros_like(low)
-        hashmix = _Hash(_INIT_A, _MULT_A)  # SeedSequence.mix_entropy: the pool from the entropy
-        pool = [hashmix(low), hashmix(np.where(two_words, high, zero)), hashmix(zero), hashmix(zero)]
+        # SeedSequence.mix_entropy: the entropy is [low, high], or [low] when high is 0, which a
+        # pool of 4 words pads with zeros, so both are [low, high, 0, 0]
+        hashmix = _Hash(_INIT_A, _MULT_A)
+        pool = [hashmix(low), hashmix(high), hashmix(zero), hashmix(zero)]
         for src in range(_POOL):
             for dst in range(_POOL):
                 if src != dst:
@@ -74,7 +76,9 @@ class PrecomputedSeedSequence(ISpawnableSeedSequence):
     """A stand-in for ``numpy.random.SeedSequence(entropy)`` whose PCG64 seed words are known.
 
     ``generate_state(4, uint64)`` (what PCG64 asks for) returns those words; anything else, and
-    ``spawn``, goes to a real ``SeedSequence(entropy)``, made on first use.
+    ``spawn``, goes to a real ``SeedSequence(entropy)``, made on first use. It is what the
+    vector env's lane generators (internal) carry as ``bit_generator.seed_seq``; it has
+    ``entropy`` but not SeedSequence's other attributes (``spawn_key``, ``pool``, ``state``).
     """
 
     def __init__(self, entropy: int, pcg64_words: np.ndarray):
@@ -99,11 +103,13 @@ class PrecomputedSeedSequence(ISpawnableSeedSequence):
 def seeded_generators(seeds: Sequence[int]) -> list[np.random.Generator]:
     """``[gymnasium.utils.seeding.np_random(s)[0] for s in seeds]``, bit for bit, in bulk."""
     fast = [k for k, s in enumerate(seeds) if type(s) is int and 0 <= s < _FAST_LIMIT]
+    if len(fast) < _FEWEST:
+        fast = []
     out: list[np.random.Generator | None] = [None] * len(seeds)
     if fast:
         words = seed_words(np.array([seeds[k] for k in fast], dtype=np.uint64))
         for row, k in enumerate(fast):
-            out[k] = np.random.Generator(np.random.PCG64(PrecomputedSeedSequence(seeds[k], words[row])))
+            out[k] = np.random.Generator(np.random.PCG64(PrecomputedSeedSequence(seeds[k], words[row].copy())))
     for k, s in enumerate(seeds):
         if out[k] is None:
             out[k] = seeding.np_random(s)[0]  # other ints, and Gymnasium's errors for bad seeds

@@ -20,10 +20,18 @@ def test_seed_words_equal_numpys_seed_sequence():
     np.testing.assert_array_equal(seed_words(np.array(seeds, dtype=np.uint64)), reference)
 
 
-@pytest.mark.parametrize("seeds", [EDGE_SEEDS, [2**64, 2**100 + 3, True, 5]])
-def test_generators_draw_what_gymnasiums_draw(seeds):
-    """Fast-path seeds, and the ones that go to Gymnasium (2**64 and up, a bool), in one call."""
-    for seed, rng in zip(seeds, seeded_generators(seeds)):
+MANY = EDGE_SEEDS + list(range(100, 110))  # past the size where the bulk path starts
+
+
+@pytest.mark.parametrize("seeds, bulk", [(MANY, MANY), (MANY + [2**64, 2**100 + 3, True], MANY),
+                                         (EDGE_SEEDS[:5], [])])
+def test_generators_draw_what_gymnasiums_draw(seeds, bulk):
+    """Bulk-path seeds, the ones that go to Gymnasium (2**64 and up, a bool) in the same call, and a
+    batch too small for the bulk path."""
+    rngs = seeded_generators(seeds)
+    assert [s for s, rng in zip(seeds, rngs) if isinstance(rng.bit_generator.seed_seq, PrecomputedSeedSequence)
+            and rng.bit_generator.seed_seq.entropy == s] == bulk
+    for seed, rng in zip(seeds, rngs):
         reference = seeding.np_random(seed)[0]
         np.testing.assert_array_equal(rng.random(7), reference.random(7))
         np.testing.assert_array_equal(rng.normal(size=(3, 4)), reference.normal(size=(3, 4)))
@@ -46,13 +54,27 @@ def test_the_stand_in_behaves_as_the_seed_sequence_it_replaces():
     np.testing.assert_array_equal(stand_in.generate_state(8), real.generate_state(8))
     for mine, theirs in zip(stand_in.spawn(3), real.spawn(3)):
         np.testing.assert_array_equal(mine.generate_state(4), theirs.generate_state(4))
-    rng = seeded_generators([99])[0]
+    rng = seeded_generators(list(range(99, 99 + 16)))[0]
     child, reference_child = rng.spawn(1)[0], seeding.np_random(99)[0].spawn(1)[0]
     np.testing.assert_array_equal(child.random(5), reference_child.random(5))
 
 
 def test_a_pickled_generator_continues_its_stream():
-    rng = seeded_generators([2024])[0]
+    rng = seeded_generators(list(range(2024, 2024 + 16)))[0]
     rng.random(3)
     copy = pickle.loads(pickle.dumps(rng))
+    assert isinstance(copy.bit_generator.seed_seq, PrecomputedSeedSequence)
     np.testing.assert_array_equal(copy.random(5), rng.random(5))
+    np.testing.assert_array_equal(copy.spawn(1)[0].random(3), seeding.np_random(2024)[0].spawn(1)[0].random(3))
+
+
+def test_a_bad_seed_in_a_list_reseeds_no_lane():
+    """The seeds are all checked before any lane's generator is replaced."""
+    from confine_env.vector_env import ConfineVectorEnv
+
+    failed, clean = ConfineVectorEnv(num_envs=3), ConfineVectorEnv(num_envs=3)
+    failed.reset(seed=0)
+    clean.reset(seed=0)
+    with pytest.raises(error.Error, match="Seed must be"):
+        failed.reset(seed=[5, 6, -1])
+    np.testing.assert_array_equal(failed.reset()[0], clean.reset()[0])

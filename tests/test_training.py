@@ -83,35 +83,40 @@ def test_resume_after_kill(tmp_path):
         assert f.read().count("confine train") == 2
 
 
-def test_a_resumed_run_keeps_its_selected_model_unless_a_later_one_beats_it(tmp_path):
-    """``best/selection.json`` records the selected checkpoint; ``--resume`` starts from its score.
-    With the record raised out of reach, the resumed half never replaces the selected model."""
+@pytest.mark.parametrize("record", [1e12, -1e12])
+def test_a_resumed_run_keeps_its_selected_model_unless_a_later_one_beats_it(tmp_path, record):
+    """``best/selection.json`` records the selected checkpoint; ``--resume`` starts from its score
+    and from the run's own selection settings. With the record out of reach, the resumed half's
+    evaluations never replace the selected model; with it at the bottom, the first one does."""
     import yaml
 
     run = str(tmp_path / "run")
-    kwargs = dict(n_envs=8, eval_episodes=2, checkpoint_every=512, progress=False, hyperparams=SMALL,
-                  env_kwargs={"horizon": 1.0})
-    train("ppo", seed=0, timesteps=1024, run_dir=run, **kwargs)
+    train("ppo", seed=0, timesteps=1024, run_dir=run, n_envs=8, eval_episodes=2, checkpoint_every=512,
+          progress=False, hyperparams=SMALL, env_kwargs={"horizon": 1.0})
     record_path = os.path.join(run, "best", "selection.json")
     with open(record_path) as f:
-        record = json.load(f)
-    assert record["steps"] in (512, 1024) and np.isfinite(record["mean_reward"])
+        first = json.load(f)
+    assert first["steps"] in (512, 1024) and np.isfinite(first["mean_reward"])
     with open(os.path.join(run, "best", "best_model.zip"), "rb") as f:
         selected = f.read()
     with open(record_path, "w") as f:
-        json.dump({"steps": record["steps"], "mean_reward": 1e12}, f)
+        json.dump({"steps": first["steps"], "mean_reward": record}, f)
     config_path = os.path.join(run, "config.yml")
     with open(config_path) as f:
         config = yaml.safe_load(f)
     config["hyperparams"]["n_timesteps"] = 3072
     with open(config_path, "w") as f:
         yaml.safe_dump(config, f, sort_keys=False)
-    train(resume=run, progress=False)
+    train(resume=run, progress=False)  # the defaults (16 episodes, every 200k steps) give way to the run's
     assert PPO.load(os.path.join(run, "model.zip"), device="cpu").num_timesteps >= 3072
-    with open(os.path.join(run, "best", "best_model.zip"), "rb") as f:
-        assert f.read() == selected
     with open(record_path) as f:
-        assert json.load(f)["mean_reward"] == 1e12
+        after = json.load(f)
+    with open(os.path.join(run, "best", "best_model.zip"), "rb") as f:
+        unchanged = f.read() == selected
+    if record > 0:
+        assert unchanged and after["mean_reward"] == record
+    else:
+        assert not unchanged and after["steps"] > 1024 and np.isfinite(after["mean_reward"])
 
 
 def test_rl_zoo3_tiny_run(tmp_path):

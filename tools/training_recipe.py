@@ -1,9 +1,10 @@
 """CI stage: the README's training recipe, checked against the shipped model's level.
 
 Runs the documented command ``confine train --seed 0`` (baselines/hyperparams/ppo.yml: 6M steps,
-64 native envs; about 150-250 s on 2 cores with nothing else running) into a fresh run folder,
-then evaluates the recipe's model, the one model selection picked (``best/best_model.zip``: the
-best of the 200k-step checkpoints on 16 selection episodes, seeds no evaluation draws), with
+64 native envs; on 2 cores with nothing else running, about 150 s on the earlier Intel Xeon and
+230-260 s on the AMD EPYC) into a fresh run folder, then evaluates the recipe's model, the one
+model selection picked (``best/best_model.zip``: the 200k-step checkpoint with the best mean
+return on its 16 selection episodes, new ones at each checkpoint, seeds no evaluation draws), with
 ``confine evaluate``'s machinery (:func:`baselines.evaluate.evaluate`) on 100 held-out episodes
 (env seeds 10000..10099: the first half of the README's 200) over the full Case 1 horizon. It
 fails unless the success fraction is at least 0.880, the lower end of the shipped model's 95%
