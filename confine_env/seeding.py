@@ -9,8 +9,9 @@ once, as uint32 array arithmetic, and hands each lane's words to PCG64 through
 :class:`PrecomputedSeedSequence`. Each generator's stream is bit-identical to Gymnasium's
 (``tests/test_seeding.py`` checks the words and the draws against numpy's own classes).
 
-Seeds outside the fast path (not a Python ``int``, negative, or 2**64 and above) go to Gymnasium's
-``np_random`` itself, which also gives its errors for bad seeds.
+Seeds outside the fast path (not a Python ``int``, negative, or 2**64 and above), and calls
+with fewer than 16 fast-path seeds (where the array arithmetic costs more than it saves), go to
+Gymnasium's ``np_random`` itself, which also gives its errors for bad seeds.
 """
 
 from __future__ import annotations
