@@ -261,6 +261,7 @@ def _step_factor(q):
 # works in row-major copies ``[row, follower, slot]``: LLVM vectorises its loops in that layout
 # only (measured: 2-4x slower in the other), and the register path's in the first only.
 _Z_ROWS = 9
+_CARRIED = 8  # rows a slot carries from substep to substep: its state and first stage
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -523,10 +524,10 @@ def _integrate_lanes(fol, lpos, lvel, dt, h, P, max_substeps, status, substeps, 
         for s in range(nb):
             if not err[s] <= 1.0:  # rejected: the slot keeps its state and first stage
                 for i in range(N):
-                    for r in range(8):
+                    for r in range(_CARRIED):
                         ZS[i, r, s] = Z[i, r, s]
         for i in range(N):  # (unconditional: a conditional copy vectorises into slow masked stores)
-            for r in range(8):
+            for r in range(_CARRIED):
                 for s in range(nb):
                     Z[i, r, s] = ZS[i, r, s]
         for s in range(nb):
@@ -591,7 +592,7 @@ def _load_lane(fol, lpos, lvel, dt, h, Z, L, tau, hs, hl, count, lane, done, s, 
 @numba.njit(inline="always")
 def _move_slot(Z, L, tau, hl, count, lane, done, src, dst):
     for i in range(Z.shape[0]):
-        for r in range(8):
+        for r in range(_CARRIED):
             Z[i, r, dst] = Z[i, r, src]
     for c in range(4):
         for j in range(L.shape[1]):
