@@ -162,117 +162,134 @@ def _clip(x, bound):
     return min(bound, max(-bound, x)) if x == x else 0.0
 
 
-# The encoders run once per lane and step, so their per-lane cost counts (at N = 3 it was about a
-# tenth of a whole step). The helpers below are compiled functions, not inlined ones, and the
-# lane loop allocates nothing: inlined with array arguments into a loop with branches, numba
-# left reference-count calls on every lane (about 50 ns a lane, 4x the entries' own work).
+@numba.njit(inline="always")
+def _follower_entries(x, y, vx, vy, tx, ty, s):
+    """One follower's four entries: position minus target ``(tx, ty)``, / R, and velocity."""
+    return (_clip((x - tx) * s.inv_R, POSITION_BOUND), _clip((y - ty) * s.inv_R, POSITION_BOUND),
+            _clip(vx * s.inv_velocity, POSITION_BOUND), _clip(vy * s.inv_velocity, POSITION_BOUND))
+
+
+# The encoders run on every lane at every step, so their per-lane cost counts. They fill one group of
+# entries for every lane at a time: each group is a short loop over the lanes with no calls in
+# it, which LLVM compiles tightly (measured 2-3x faster at 4096 lanes than filling one lane's row
+# after another, which needed a call per lane: inlined into that loop, helpers with array
+# arguments left reference-count calls on every lane). ``out`` is ``(B, agents, entries)``.
 @numba.njit(nogil=True)
-def _put_leader(out, k, leader, leader_vel, target, j, b, s):
-    out[k] = _clip((leader[0, j, b] - target[0, b]) * s.inv_R, POSITION_BOUND)
-    out[k + 1] = _clip((leader[1, j, b] - target[1, b]) * s.inv_R, POSITION_BOUND)
-    out[k + 2] = _clip(leader_vel[0, j, b] * s.inv_speed, LEADER_VELOCITY_BOUND)
-    out[k + 3] = _clip(leader_vel[1, j, b] * s.inv_speed, LEADER_VELOCITY_BOUND)
+def _put_leader(out, j, kp, kv, leader, leader_vel, target, m, s):
+    """Agent ``j``'s entries ``kp, kp + 1`` (leader ``m``'s position minus target, / R) and
+    ``kv, kv + 1`` (its last velocity, / leader_max_speed), in every lane."""
+    for b in range(out.shape[0]):
+        out[b, j, kp] = _clip((leader[0, m, b] - target[0, b]) * s.inv_R, POSITION_BOUND)
+        out[b, j, kp + 1] = _clip((leader[1, m, b] - target[1, b]) * s.inv_R, POSITION_BOUND)
+        out[b, j, kv] = _clip(leader_vel[0, m, b] * s.inv_speed, LEADER_VELOCITY_BOUND)
+        out[b, j, kv + 1] = _clip(leader_vel[1, m, b] * s.inv_speed, LEADER_VELOCITY_BOUND)
 
 
 @numba.njit(nogil=True)
-def _sort_by_distance(fol, target, b, order, key):
-    """``order``: lane ``b``'s followers by decreasing distance from the target, ties in label
-    order. A stable insertion sort in place: for the few followers of a lane it is 3x faster
-    than numpy's argsort, which allocates on every lane."""
+def _put_target_velocity(out, j, k, target_vel, s):
+    for b in range(out.shape[0]):
+        out[b, j, k] = _clip(target_vel[0, b] * s.inv_speed, POSITION_BOUND)
+        out[b, j, k + 1] = _clip(target_vel[1, b] * s.inv_speed, POSITION_BOUND)
+
+
+@numba.njit(nogil=True)
+def _put_followers(out, j, k, stride, fol, target, s):
+    """Follower ``i``'s entries at ``k + stride i``, in label order, in every lane."""
     for i in range(fol.shape[1]):
-        dx = fol[0, i, b] - target[0, b]
-        dy = fol[1, i, b] - target[1, b]
-        d2 = dx * dx + dy * dy
-        j = i
-        # strictly nearer ones move back, equal ones keep their order, and a NaN goes last (as in
-        # numpy's argsort)
-        while j > 0 and (key[j - 1] < d2 or (key[j - 1] != key[j - 1] and d2 == d2)):
-            key[j] = key[j - 1]
-            order[j] = order[j - 1]
-            j -= 1
-        key[j] = d2
-        order[j] = i
+        o = k + stride * i
+        for b in range(out.shape[0]):
+            out[b, j, o], out[b, j, o + 1], out[b, j, o + 2], out[b, j, o + 3] = _follower_entries(
+                fol[0, i, b], fol[1, i, b], fol[2, i, b], fol[3, i, b], target[0, b], target[1, b], s)
 
 
 @numba.njit(nogil=True)
-def _put_followers(out, k, fol, target, b, s, order):
-    N = fol.shape[1]
-    for slot in range(N):
-        i = order[slot]
+def _put_sorted_followers(out, j, k, fol, target, s, order):
+    """The followers' entries from ``k`` in each lane's ``order[b]``."""
+    for slot in range(fol.shape[1]):
         o = k + _PER_FOLLOWER * slot
-        out[o] = _clip((fol[0, i, b] - target[0, b]) * s.inv_R, POSITION_BOUND)
-        out[o + 1] = _clip((fol[1, i, b] - target[1, b]) * s.inv_R, POSITION_BOUND)
-        out[o + 2] = _clip(fol[2, i, b] * s.inv_velocity, POSITION_BOUND)
-        out[o + 3] = _clip(fol[3, i, b] * s.inv_velocity, POSITION_BOUND)
+        for b in range(out.shape[0]):
+            i = order[b, slot]
+            out[b, j, o], out[b, j, o + 1], out[b, j, o + 2], out[b, j, o + 3] = _follower_entries(
+                fol[0, i, b], fol[1, i, b], fol[2, i, b], fol[3, i, b], target[0, b], target[1, b], s)
 
 
 @numba.njit(nogil=True)
-def _put_follower_set(out, k, fol, target, b, s):
+def _put_follower_set(out, j, k, fol, target, s):
+    """The set encoding's slots from ``k``: the followers in label order, each with its presence
+    flag, then all-zero padding."""
     N = fol.shape[1]
-    for slot in range(s.slots):
-        o = k + _PER_SLOT * slot
-        if slot < N:
-            out[o] = _clip((fol[0, slot, b] - target[0, b]) * s.inv_R, POSITION_BOUND)
-            out[o + 1] = _clip((fol[1, slot, b] - target[1, b]) * s.inv_R, POSITION_BOUND)
-            out[o + 2] = _clip(fol[2, slot, b] * s.inv_velocity, POSITION_BOUND)
-            out[o + 3] = _clip(fol[3, slot, b] * s.inv_velocity, POSITION_BOUND)
-            out[o + 4] = 1.0
-        else:
+    _put_followers(out, j, k, _PER_SLOT, fol, target, s)
+    for slot in range(N):
+        for b in range(out.shape[0]):
+            out[b, j, k + _PER_SLOT * slot + _PER_FOLLOWER] = 1.0
+    for slot in range(N, s.slots):
+        for b in range(out.shape[0]):
             for c in range(_PER_SLOT):
-                out[o + c] = 0.0
+                out[b, j, k + _PER_SLOT * slot + c] = 0.0
+
+
+@numba.njit(nogil=True)
+def _followers_by_distance(fol, target):
+    """``order[b]``: lane ``b``'s followers by decreasing distance from the target, ties in label
+    order. A stable insertion sort per lane: for the few followers of a lane it is 3x faster
+    than numpy's argsort, which allocates on every lane."""
+    N, B = fol.shape[1], fol.shape[2]
+    order = np.empty((B, N), dtype=np.int64)
+    key = np.empty(N)
+    for b in range(B):
+        for i in range(N):
+            dx = fol[0, i, b] - target[0, b]
+            dy = fol[1, i, b] - target[1, b]
+            d2 = dx * dx + dy * dy
+            j = i
+            # strictly nearer ones move back, equal ones keep their order, and a NaN goes last (as in
+            # numpy's argsort)
+            while j > 0 and (key[j - 1] < d2 or (key[j - 1] != key[j - 1] and d2 == d2)):
+                key[j] = key[j - 1]
+                order[b, j] = order[b, j - 1]
+                j -= 1
+            key[j] = d2
+            order[b, j] = i
+    return order
 
 
 @numba.njit(cache=True, nogil=True)
 def encode_agents_into(fol, leader, leader_vel, target, target_vel, scales, out):
     """Every agent's observation: ``out[b, j]`` (float32, C-contiguous ``(B, M, D)``) from
     ``fol (4, N, B)``, ``leader, leader_vel (2, M, B)`` and ``target, target_vel (2, B)``."""
-    N = fol.shape[1]
     M = leader.shape[1]
-    order = np.arange(N)  # followers in label order, unless sorted per lane
-    key = np.empty(N)
-    if not out.flags.c_contiguous:  # reshape would copy (plain Python) or fail (compiled)
+    if not out.flags.c_contiguous:  # as the state's encoder, whose reshape needs it (every caller's is)
         raise ValueError("encode_agents_into: out must be C-contiguous")
-    flat = out.reshape(-1)  # one view for the call: a view per row costs more than the row's entries
-    D = out.shape[2]
-    for b in range(fol.shape[2]):
-        for j in range(M):
-            k = (b * M + j) * D
-            flat[k] = _clip((leader[0, j, b] - target[0, b]) * scales.inv_R, POSITION_BOUND)
-            flat[k + 1] = _clip((leader[1, j, b] - target[1, b]) * scales.inv_R, POSITION_BOUND)
-            flat[k + 2] = _clip(target_vel[0, b] * scales.inv_speed, POSITION_BOUND)
-            flat[k + 3] = _clip(target_vel[1, b] * scales.inv_speed, POSITION_BOUND)
-            flat[k + 4] = _clip(leader_vel[0, j, b] * scales.inv_speed, LEADER_VELOCITY_BOUND)
-            flat[k + 5] = _clip(leader_vel[1, j, b] * scales.inv_speed, LEADER_VELOCITY_BOUND)
-            for m in range(1, M):
-                _put_leader(flat, k + _HEAD + _PER_LEADER * (m - 1), leader, leader_vel, target, (j + m) % M, b,
-                            scales)
-            if scales.slots:
-                _put_follower_set(flat, k + _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales)
-            else:
-                if scales.sort:
-                    _sort_by_distance(fol, target, b, order, key)
-                _put_followers(flat, k + _HEAD + _PER_LEADER * (M - 1), fol, target, b, scales, order)
+    first = _HEAD + _PER_LEADER * (M - 1)  # the first follower entry
+    order = _followers_by_distance(fol, target) if scales.sort else np.empty((0, 0), dtype=np.int64)
+    for j in range(M):
+        # the head (the module docstring's table): own position 0, 1; target velocity 2, 3; own velocity 4, 5
+        _put_leader(out, j, 0, 4, leader, leader_vel, target, j, scales)
+        _put_target_velocity(out, j, 2, target_vel, scales)
+        for m in range(1, M):  # the other leaders in cyclic order
+            o = _HEAD + _PER_LEADER * (m - 1)
+            _put_leader(out, j, o, o + 2, leader, leader_vel, target, (j + m) % M, scales)
+        if scales.slots:
+            _put_follower_set(out, j, first, fol, target, scales)
+        elif scales.sort:
+            _put_sorted_followers(out, j, first, fol, target, scales, order)
+        else:
+            _put_followers(out, j, first, _PER_FOLLOWER, fol, target, scales)
 
 
 @numba.njit(cache=True, nogil=True)
 def encode_state_into(fol, leader, leader_vel, target, target_vel, scales, out):
     """The global state ``out[b]`` (float32, C-contiguous ``(B, S)``): every leader in label order,
     the target velocity, then the followers (in label order unless ``scales.sort``)."""
-    N = fol.shape[1]
     M = leader.shape[1]
-    order = np.arange(N)
-    key = np.empty(N)
     if not out.flags.c_contiguous:
         raise ValueError("encode_state_into: out must be C-contiguous")
-    flat = out.reshape(-1)
-    S = out.shape[1]
-    for b in range(fol.shape[2]):
-        row = b * S
-        for j in range(M):
-            _put_leader(flat, row + _PER_LEADER * j, leader, leader_vel, target, j, b, scales)
-        k = row + _PER_LEADER * M
-        flat[k] = _clip(target_vel[0, b] * scales.inv_speed, POSITION_BOUND)
-        flat[k + 1] = _clip(target_vel[1, b] * scales.inv_speed, POSITION_BOUND)
-        if scales.sort:
-            _sort_by_distance(fol, target, b, order, key)
-        _put_followers(flat, k + 2, fol, target, b, scales, order)
+    rows = out.reshape((out.shape[0], 1, out.shape[1]))  # one agent: the helpers' layout
+    for j in range(M):
+        _put_leader(rows, 0, _PER_LEADER * j, _PER_LEADER * j + 2, leader, leader_vel, target, j, scales)
+    k = _PER_LEADER * M
+    _put_target_velocity(rows, 0, k, target_vel, scales)
+    if scales.sort:
+        _put_sorted_followers(rows, 0, k + 2, fol, target, scales, _followers_by_distance(fol, target))
+    else:
+        _put_followers(rows, 0, k + 2, _PER_FOLLOWER, fol, target, scales)
