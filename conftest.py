@@ -1,10 +1,14 @@
-"""Test collection: skip modules and test files whose optional extra is not installed."""
+"""Test collection: skip the test files whose optional extra is not installed.
+
+Library modules need no entry here: a module at the edge that imports an optional framework
+(``confine_env.wrappers.sb3``, the PettingZoo env) is skipped by the doctest collection when its
+framework is missing (``--doctest-ignore-import-errors``), and ``tests/test_layering.py`` imports
+every module, so an import error of any other kind still fails.
+"""
 
 import importlib.util
 
 collect_ignore = []
 if importlib.util.find_spec("stable_baselines3") is None:  # the "train" extra
-    collect_ignore += ["confine_env/sb3_vec_env.py", "tests/test_sb3_adapter.py", "tests/test_training.py",
-                       "tests/test_warm_start.py", "baselines/warm_start.py", "tests/test_egocentric.py"]
-if importlib.util.find_spec("pettingzoo") is None:  # the "multiagent" extra
-    collect_ignore += ["confine_env/multi_leader_v1.py"]
+    collect_ignore += ["tests/test_sb3_adapter.py", "tests/test_training.py", "tests/test_warm_start.py",
+                       "tests/test_egocentric.py"]

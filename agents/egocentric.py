@@ -3,7 +3,7 @@
 The confinement task looks the same from every angle about the target: the dynamics (eq:MainSys)
 are invariant under rotations about it, and so are the reward and the Definition. A world-frame
 MLP has to learn that symmetry, once for every phase of a leader's orbit. This policy builds it
-in. Every entry of the plain and sorted observations (``confine_env.observations``) is a 2-vector
+in. Every entry of the plain and sorted observations (``confine_env.core.observations``) is a 2-vector
 relative to the target: own position, target velocity, own velocity, the other leaders' positions
 and velocities, the followers' positions and velocities. The policy rotates all of them by
 ``-theta``, where ``theta`` is the angle of the leader's own position about the target. The

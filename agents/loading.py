@@ -7,7 +7,7 @@ import numpy as np
 
 from agents.open_loop import OpenLoopLeader, PhasedOpenLoopLeaders
 from agents.spec import PolicySpec, parse_policy_spec
-from confine_env.params import Scenario
+from confine_env.core.params import Scenario
 
 __all__ = ["ZeroLeader", "RandomLeader", "load_policy", "policy_env_kwargs"]
 

@@ -1,4 +1,4 @@
-"""The paper's open-loop periodic leader as an SB3-style policy (see :mod:`confine_env.open_loop`)."""
+"""The paper's open-loop periodic leader as an SB3-style policy (see :mod:`confine_env.core.open_loop_path`)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from agents.path_index import PathIndex
-from confine_env.open_loop import open_loop_actions, open_loop_path
-from confine_env.params import Scenario, orbit_radius
+from confine_env.core.open_loop_path import open_loop_actions, open_loop_path
+from confine_env.core.params import Scenario, orbit_radius
 
 __all__ = ["OpenLoopLeader", "PhasedOpenLoopLeaders"]
 
@@ -108,7 +108,7 @@ class PhasedOpenLoopLeaders:
     multi-leader baseline). ``predict`` returns actions ``(n_envs, M, 2)`` (or ``(M, 2)``) and
     :meth:`actions` the dict a PettingZoo env takes."""
 
-    acts_for_all_leaders = True  # one predict call returns every leader's action (confine_env.roa.leader_actions)
+    acts_for_all_leaders = True  # one predict call returns every leader's action (core.policy.leader_actions)
 
     def __init__(self, scenario: Scenario, omega: float | None = None, phase: float | None = None,
                  direction: int = 1, radius: float | None = None):

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from confine_env.params import Scenario
+from confine_env.core.params import Scenario
 
 __all__ = ["PathIndex", "TOLERANCE"]
 

@@ -7,7 +7,7 @@ Every ``period`` control steps, for every episode it plans for, the planner
 2. gives candidate k the base policy's own actions plus a perturbation ``eps_k`` over the next
    ``period`` steps (candidate 0 has none: it *is* the base policy), then lets the base policy
    alone continue each candidate out to ``horizon``;
-3. scores each rollout with :class:`confine_env.planning_cost.RolloutCost` (a failure of the
+3. scores each rollout with :class:`agents.planning_cost.RolloutCost` (a failure of the
    Definition, earlier is worse, plus a margin term) and keeps the cheapest perturbation.
 
 Between replans the executed action is ``clip(base(obs) + eps_best[step], -1, 1)``: the base
@@ -32,10 +32,10 @@ import numpy as np
 
 from agents.numpy_policy import NumpyMlpPolicy
 from agents.open_loop import OpenLoopLeader, PhasedOpenLoopLeaders
-from confine_env.engine import BatchEngine
-from confine_env.params import Scenario, check_range
-from confine_env.planning_cost import PlanCost, RolloutCost
-from confine_env.roa import leader_actions, observation_options
+from agents.planning_cost import PlanCost, RolloutCost
+from confine_env.core.engine import BatchEngine
+from confine_env.core.params import Scenario, check_range
+from confine_env.core.policy import leader_actions, observation_options
 
 __all__ = ["PlanningLeader", "PlannerOptions", "PERTURBATIONS", "parse_planner_options"]
 
@@ -84,7 +84,7 @@ class PlannerOptions:
         if self.noise not in PERTURBATIONS:
             raise ValueError(f"noise must be one of {PERTURBATIONS}, got {self.noise!r}")
         if not isinstance(self.cost, PlanCost):
-            raise ValueError(f"cost must be a confine_env.planning_cost.PlanCost, got {type(self.cost).__name__}")
+            raise ValueError(f"cost must be a agents.planning_cost.PlanCost, got {type(self.cost).__name__}")
         if self.rtol is not None:
             check_range("rtol", self.rtol, 1e-14, 1e-2)
         check_range("temperature", self.temperature, 0.0, None)
@@ -139,7 +139,7 @@ class PlanningLeader:
         engine: the engine to plan in (or call :meth:`bind`, or use :meth:`from_env`).
     """
 
-    acts_for_all_leaders = True  # it plans every leader of a lane together (confine_env.roa.leader_actions)
+    acts_for_all_leaders = True  # it plans every leader of a lane together (confine_env.core.policy.leader_actions)
 
     def __init__(self, base, scenario: Scenario, options: PlannerOptions | None = None,
                  engine: BatchEngine | None = None, **overrides):

@@ -1,6 +1,6 @@
 """A permutation-invariant features extractor for SB3 policies on the ``set`` observation.
 
-The ``set`` encoding (:mod:`confine_env.observations`) puts the followers in ``K`` slots of five
+The ``set`` encoding (:mod:`confine_env.core.observations`) puts the followers in ``K`` slots of five
 entries (position, velocity, a presence flag) after the agent's own entries (the head). This
 extractor is a deep set (Zaheer et al., 2017) over the slots:
 
@@ -25,7 +25,7 @@ import torch
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from confine_env.observations import head_size
+from confine_env.core.observations import head_size
 
 __all__ = ["FollowerSetExtractor", "SLOT_SIZE"]
 

@@ -29,8 +29,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_roa(args: argparse.Namespace) -> int:
     from agents.loading import load_policy, policy_env_kwargs
     from agents.spec import parse_policy_spec
-    from confine_env.roa import plot_sweep, r50, sweep
-    from confine_env.scenarios import make_scenario
+    from confine_env.analysis.plots import plot_sweep
+    from confine_env.analysis.roa import r50, sweep
+    from confine_env.core.scenarios import make_scenario
 
     spec = parse_policy_spec(args.policy).with_defaults(direction=args.direction, omega=args.omega)
     overrides = {} if args.omega is None else {"omega": args.omega}
@@ -42,8 +43,8 @@ def _cmd_roa(args: argparse.Namespace) -> int:
     if args.n_leaders != 1:
         overrides["n_leaders"] = args.n_leaders
     if args.graph != "none":
-        from confine_env.params import named_graph
-        from confine_env.scenarios import make_scenario as _make
+        from confine_env.core.params import named_graph
+        from confine_env.core.scenarios import make_scenario as _make
 
         n = args.n_followers or _make(args.scenario).n_followers
         overrides.update(graph=named_graph(args.graph, n), consensus_position_gain=args.consensus_gains[0],

@@ -50,8 +50,8 @@ def collect(scenario, teacher, student, lanes: int, radius: float, rng: np.rando
     confined, the teacher's actions ``(n, 2)`` and whether the teacher's action differs from its
     base policy's there ``(n,)``. With M leaders each (lane, leader) is a row, as the shared
     policy sees it: the teacher plans all M leaders of a lane together."""
-    from confine_env.engine import BatchEngine
-    from confine_env.roa import leader_actions
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.policy import leader_actions
 
     engine = BatchEngine(scenario, lanes)
     engine.reset(np.arange(lanes), [rng] * lanes, {"init_radius": radius})
@@ -163,7 +163,7 @@ def _fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, epo
 
 def select_score(scenario, model_path: str, samples: int, radius: float, seed: int) -> float:
     from agents.sb3 import load_sb3_policy
-    from confine_env.roa import confinement_probability
+    from confine_env.analysis.roa import confinement_probability
 
     return confinement_probability(scenario, load_sb3_policy(model_path), radius, samples, seed).fraction
 
@@ -205,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from agents.planning import parse_planner_options
     from agents.sb3 import model_env_kwargs
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.scenarios import make_scenario
 
     torch.set_num_threads(1)
     os.makedirs(args.out, exist_ok=True)

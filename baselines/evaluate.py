@@ -33,7 +33,7 @@ import numpy as np
 from agents.loading import policy_env_kwargs
 from agents.spec import parse_policy_spec
 from baselines.rollouts import run_episodes
-from confine_env.roa import wilson_interval
+from confine_env.analysis.stats import wilson_interval
 
 SHIPPED_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_case1.zip")
 GENERALIST_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_generalist.zip")

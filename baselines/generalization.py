@@ -19,7 +19,7 @@ import math
 import os
 from dataclasses import asdict, dataclass, field
 
-from confine_env.trajectories import Line, Waypoints
+from confine_env.core.trajectories import Line, Waypoints
 
 __all__ = ["Variant", "SUITE", "run_suite", "format_suite_table", "plot_suite"]
 
@@ -71,8 +71,8 @@ class SuiteRow:
 
 def _fits(policy, scenario) -> bool:
     """Whether ``policy`` (a loaded spec) can read ``scenario``'s observation."""
-    from confine_env.engine import BatchEngine
-    from confine_env.roa import observation_options
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.policy import observation_options
 
     space = getattr(getattr(getattr(policy, "model", None), "observation_space", None), "shape", None)
     if space is None:  # the open loop, a planner, ...: any observation
@@ -90,8 +90,8 @@ def _label(spec: str) -> str:
 def _run_one(variant: Variant, spec: str, episodes: int, seed: int) -> SuiteRow:
     from agents.loading import load_policy, policy_env_kwargs
     from baselines.rollouts import run_episodes
-    from confine_env.roa import wilson_interval
-    from confine_env.scenarios import make_scenario
+    from confine_env.analysis.stats import wilson_interval
+    from confine_env.core.scenarios import make_scenario
 
     kwargs = {**policy_env_kwargs(spec), **variant.overrides}  # the variant's scenario wins
     label = _label(spec)

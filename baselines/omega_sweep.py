@@ -18,9 +18,9 @@ import sys
 import numpy as np
 
 from agents.open_loop import OpenLoopLeader
-from confine_env.params import orbit_radius
-from confine_env.roa import confinement_probability, r50
-from confine_env.scenarios import make_scenario
+from confine_env.analysis.roa import confinement_probability, r50
+from confine_env.core.params import orbit_radius
+from confine_env.core.scenarios import make_scenario
 
 FIELDS = ["direction", "omega", "radius", "samples", "successes", "fraction", "ci_low", "ci_high"]
 

@@ -1,7 +1,7 @@
 """A Ray-parallel region-of-attraction and parameter sweep (the ``distributed`` extra).
 
 Every combination of orbit frequency ``omega``, repulsion exponent ``alpha``, number of leaders
-``M`` and initial-ball radius is one Ray task running :func:`confine_env.roa.confinement_probability`
+``M`` and initial-ball radius is one Ray task running :func:`confine_env.analysis.roa.confinement_probability`
 (the phased open-loop leaders of the multi-leader env; M = 1 is the paper's leader). Rows are
 appended to a CSV as soon as their task finishes, so an interrupted sweep keeps what it finished,
 and ``--resume`` skips rows already there.
@@ -26,8 +26,8 @@ FIELDS = ["scenario", "direction", "omega", "alpha", "n_leaders", "radius", "sam
 def roa_row(params: dict) -> dict:
     """One sweep point (runs inside a Ray worker, or directly)."""
     from agents.open_loop import PhasedOpenLoopLeaders
-    from confine_env.roa import confinement_probability
-    from confine_env.scenarios import make_scenario
+    from confine_env.analysis.roa import confinement_probability
+    from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario(params["scenario"], omega=params["omega"], alpha=params["alpha"], n_leaders=params["n_leaders"])
     policy = PhasedOpenLoopLeaders(sc, direction=params["direction"])
@@ -40,8 +40,8 @@ def roa_chunk(params: dict) -> dict:
     """Draws ``offset .. offset + samples - 1`` of one radius under a policy spec (a Ray task, or direct)."""
     from agents.loading import load_policy
     from agents.spec import parse_policy_spec
-    from confine_env.roa import confinement_probability
-    from confine_env.scenarios import make_scenario
+    from confine_env.analysis.roa import confinement_probability
+    from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario(params["scenario"], **params["overrides"])
     spec = parse_policy_spec(params["policy"]).with_defaults(**params.get("defaults", {}))
@@ -55,12 +55,13 @@ def distributed_roa(scenario: str, overrides: dict, policy: str, radii: list[flo
                     chunks: int, planner: dict | None = None, address: str | None = None, progress: bool = True,
                     defaults: dict | None = None):
     """``confine roa --ray CHUNKS``: each radius's draws split into ``chunks`` Ray tasks (the same
-    draws as one process: :func:`confine_env.roa.confinement_probability`'s ``draw_offset``), for
+    draws as one process: :func:`confine_env.analysis.roa.confinement_probability`'s ``draw_offset``), for
     planning leaders, whose episodes are slow and independent. ``defaults`` fills what the spec
     leaves open (``PolicySpec.with_defaults``). Returns one ``RoaResult`` per radius."""
     import ray
 
-    from confine_env.roa import RoaResult, wilson_interval
+    from confine_env.analysis.roa import RoaResult
+    from confine_env.analysis.stats import wilson_interval
 
     ray.init(address=address or os.environ.get("RAY_ADDRESS"), ignore_reinit_error=True,
              include_dashboard=False, log_to_driver=False)

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.open_loop import OpenLoopLeader
-from confine_env.engine import reason_name
-from confine_env.env import ConfineEnv
-from confine_env.scenarios import make_scenario
+from confine_env.core.engine import reason_name
+from confine_env.core.scenarios import make_scenario
+from confine_env.envs.single import ConfineEnv
 
 __all__ = ["Rollout", "simulate", "plot", "reproduce", "format_table"]
 
@@ -131,7 +131,7 @@ def reproduce(out: str = "results/reproduce", seed: int = 0, scenarios=("case1",
     """Simulate, plot and tabulate every scenario in both directions. One episode shows what a
     single draw of 3 followers does; ``samples`` draws from the same ball (the ROA estimator) say
     how typical it is."""
-    from confine_env.roa import confinement_probability
+    from confine_env.analysis.roa import confinement_probability
 
     os.makedirs(out, exist_ok=True)
     rows = []

@@ -7,9 +7,9 @@ import numpy as np
 
 from agents.loading import load_policy
 from agents.spec import PolicySpec, parse_policy_spec
-from confine_env.episodes import EpisodeBatch
-from confine_env.roa import leader_actions, observation_options
-from confine_env.scenarios import make_scenario
+from confine_env.core.episodes import EpisodeBatch
+from confine_env.core.policy import leader_actions, observation_options
+from confine_env.core.scenarios import make_scenario
 
 __all__ = ["run_episodes"]
 

@@ -125,7 +125,7 @@ def make_vec_env(env_kwargs: dict, n_envs: int, seed: int, normalize: bool | dic
     """The native SB3 VecEnv, with VecMonitor and (optionally) VecNormalize."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from confine_env.sb3_vec_env import make_sb3_vec_env
+    from confine_env.wrappers.sb3 import make_sb3_vec_env
 
     venv = VecMonitor(make_sb3_vec_env(n_envs, **env_kwargs))  # n_followers=[...]: several counts at once
     venv.seed(seed)

@@ -1,6 +1,6 @@
 """Start a PPO policy from another's weights, also across leader counts (``confine train --init-from``).
 
-A shared multi-leader policy reads agent j's observation (see :mod:`confine_env.multi_leader_v1`):
+A shared multi-leader policy reads agent j's observation (see :mod:`confine_env.envs.multi_leader_v1`):
 its own block (6 entries), then the other leaders j+1, j+2, ... (4 each), then the followers
 (4 each). A policy trained with M' leaders has the same blocks, with M' - 1 other leaders. To
 start an M-leader policy from it, only the first layer of each network changes width: the own,
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import torch
 
-from confine_env.observations import head_size, observation_size
+from confine_env.core.observations import head_size, observation_size
 
 __all__ = ["widen_leader_columns", "load_policy_weights", "source_layout"]
 
@@ -37,7 +37,7 @@ def widen_leader_columns(weight: torch.Tensor, src_leaders: int, dst_leaders: in
 def source_layout(source_path: str) -> tuple[int, int]:
     """``(n_leaders, n_followers)`` a model was trained with, from the config beside it."""
     from agents.sb3 import model_env_kwargs
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.scenarios import make_scenario
 
     kwargs = model_env_kwargs(source_path)
     scenario = make_scenario(kwargs.pop("scenario", "case1"), caller="--init-from", **kwargs)

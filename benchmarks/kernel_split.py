@@ -3,9 +3,9 @@
 Case 1 under the paper's open-loop leader (clockwise) from the 0.05 ball, 4096 lanes, N = 1 and
 N = 3 followers, one thread, thread CPU time, all in one run. Per lane-substep it times
 
-* the register step alone: :func:`confine_env.kernels._step_registers` on one full block of
+* the register step alone: :func:`confine_env.core.kernels._step_registers` on one full block of
   slots, over and over (no scheduling, no refills);
-* the kernel: :func:`confine_env.kernels.integrate_interval` replaying intervals recorded from
+* the kernel: :func:`confine_env.core.kernels.integrate_interval` replaying intervals recorded from
   the env (the step plus the lane scheduling around it);
 * the env: ``BatchEngine.step`` (the kernel plus the observation, reward and target);
 
@@ -26,9 +26,9 @@ import numpy as np
 
 from agents.open_loop import OpenLoopLeader
 from benchmarks.peak import fma_flops, mul_add_flops
-from confine_env import kernels
-from confine_env.engine import BatchEngine
-from confine_env.scenarios import make_scenario
+from confine_env.core import kernels
+from confine_env.core.engine import BatchEngine
+from confine_env.core.scenarios import make_scenario
 
 _clock = time.thread_time
 _W = kernels._BLOCK

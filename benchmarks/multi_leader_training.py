@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="write the numbers as JSON here")
     args = p.parse_args(argv)
 
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+    from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
     kwargs = {"n_leaders": args.n_leaders, "residual": -1, "residual_scale": 0.5, "horizon": 30.0,
               "init_radius": 0.3, "terminate_on_violation": True, "tracking_penalty": 0.5}

@@ -29,7 +29,7 @@ def time_episode(spec: str, seed: int, init_radius: float = 0.125, planner: dict
 
     import confine_env  # noqa: F401
     from agents.loading import load_policy, policy_env_kwargs
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.scenarios import make_scenario
 
     kwargs = {**policy_env_kwargs(spec), "init_radius": init_radius}
     env = gym.make("confine_env/Confine-v0", **kwargs)

@@ -45,8 +45,8 @@ import confine_env  # noqa: F401
 from agents.open_loop import OpenLoopLeader
 from benchmarks.kernel_split import split
 from benchmarks.peak import fma_flops, mul_add_flops
-from confine_env.kernels import FLOPS_PER_FOLLOWER_SUBSTEP
-from confine_env.vector_env import ConfineVectorEnv
+from confine_env.core.kernels import FLOPS_PER_FOLLOWER_SUBSTEP
+from confine_env.envs.vector import ConfineVectorEnv
 
 ENV_ID = "confine_env/Confine-v0"
 WARMUP = 200  # control steps before timing: past the start-up transient of the step-size controller
@@ -247,7 +247,7 @@ def bench_ppo_rollout(num_envs: int, n_steps: int, repeats: int) -> dict:
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+    from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
     torch.set_num_threads(1)
 

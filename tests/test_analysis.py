@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from confine_env.analysis import (
+from confine_env.analysis.averaged import (
     averaged_field,
     averaged_jacobian,
     composite_jacobian,
     lemma_eigenvalues,
     remark_eigenvalues,
 )
-from confine_env.params import Physics
+from confine_env.core.params import Physics
 
 
 def _assert_same_spectrum(got, want, tol=1e-5):

@@ -58,7 +58,7 @@ def test_fit_regresses_the_policy_mean_on_weighted_labels():
     from stable_baselines3 import PPO
 
     from baselines.distill import fit
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+    from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
     torch.set_num_threads(1)
     model = PPO("MlpPolicy", ConfineSB3VecEnv(1), device="cpu", seed=0, policy_kwargs={"net_arch": [32]})

@@ -11,8 +11,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import confine_env  # noqa: F401
-from confine_env.engine import reason_name
-from confine_env.env import ConfineEnv
+from confine_env.core.engine import reason_name
+from confine_env.envs.single import ConfineEnv
 
 ENV_ID = "confine_env/Confine-v0"
 
@@ -352,7 +352,7 @@ def test_integration_failure_ends_the_episode_and_keeps_the_state():
     integrator cannot meet its tolerance, so the step ends the episode with reason
     integration_failed, time, followers, leader and observation stay those of the step's start, and
     nothing is NaN. The vector env fails only that lane."""
-    from confine_env.vector_env import ConfineVectorEnv
+    from confine_env.envs.vector import ConfineVectorEnv
 
     close = [[3.0, 0.0, 0.0, 0.0], [2.0, 0.1, 0.0, 0.0]]  # follower 0 is 0.5 from the leader at (3.5, 0)
     env = ConfineEnv(n_followers=2, max_substeps=50)
@@ -380,8 +380,8 @@ def test_a_random_start_phase_is_drawn_after_the_followers_from_the_lane_stream(
     """With ``leader_start_phase=None`` the phase is ``uniform(0, 2 pi)`` drawn from the episode's
     generator right after the followers (N x 4 normals, then N uniforms): the seeding contract,
     replayed here with numpy alone. Leader j then sits at phase + 2 pi j / M on the orbit."""
-    from confine_env.engine import BatchEngine
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario("case1", leader_start_phase=None, n_leaders=n_leaders)
     engine = BatchEngine(sc, 4)
@@ -400,7 +400,7 @@ def test_a_random_start_phase_is_drawn_after_the_followers_from_the_lane_stream(
 def test_a_reset_clears_the_last_steps_outcome_in_every_lane():
     """After steps that used substeps, moved the leader and ended an episode, reset lanes report
     t = 0, no substeps, no cost, no reason and a leader velocity of zero."""
-    from confine_env.vector_env import ConfineVectorEnv
+    from confine_env.envs.vector import ConfineVectorEnv
 
     venv = ConfineVectorEnv(3, autoreset_mode="Disabled")
     venv.reset(seed=0)
@@ -418,9 +418,9 @@ def test_a_reset_clears_the_last_steps_outcome_in_every_lane():
 def test_the_confined_flag_at_reset_measures_from_where_the_target_starts():
     """At reset a lane is confined iff every follower is strictly within R of gamma(0) and every
     leader at least R from it, on a target that starts off both axes."""
-    from confine_env.engine import BatchEngine
-    from confine_env.scenarios import make_scenario
-    from confine_env.trajectories import Line
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.scenarios import make_scenario
+    from confine_env.core.trajectories import Line
 
     sc = make_scenario("case1", trajectory=Line((1.0, 4.0), (6.0, 4.0)), n_followers=2)
     inside = [[1.2, 4.5, 0.0, 0.0], [0.6, 3.8, 0.3, -0.2]]
@@ -440,9 +440,9 @@ def test_the_confined_flag_at_reset_measures_from_where_the_target_starts():
 def test_a_python_trajectory_steps_exactly_like_the_compiled_series_it_equals():
     """The engine evaluates a Python trajectory outside the compiled step, at the step's end; a
     FunctionTrajectory that is Case 1's circle must give the same episode as the circle itself."""
-    from confine_env.engine import BatchEngine
-    from confine_env.scenarios import make_scenario
-    from confine_env.trajectories import Circle, FunctionTrajectory
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.scenarios import make_scenario
+    from confine_env.core.trajectories import Circle, FunctionTrajectory
 
     circle = Circle(radius=2.0, turns=1.0)
     python = FunctionTrajectory(position_fn=circle.position, derivative_fn=circle.derivative, vectorized=True)
@@ -459,8 +459,8 @@ def test_a_python_trajectory_steps_exactly_like_the_compiled_series_it_equals():
 
 def test_the_engine_target_is_gamma_of_t_over_T_and_its_time_derivative():
     """``BatchEngine.target(t)``: Case 1's circle written out, gamma = 2 (cos, sin)(2 pi t / T)."""
-    from confine_env.engine import BatchEngine
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario("case1")
     t = np.array([0.0, 1.0, 30.0, 100.0])

@@ -34,14 +34,14 @@ def test_batched_multi_leader_episodes_equal_the_pettingzoo_env(spec, tmp_path):
     own observation) gives exactly the episodes of the PettingZoo env."""
     pytest.importorskip("pettingzoo")
     from agents.loading import load_policy
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.scenarios import make_scenario
 
     kwargs = {"scenario": "case1", "horizon": 2.0, "n_leaders": 2, "init_radius": 0.2}
     if spec == "shared_mlp":  # an untrained SB3 policy shared by both leaders
         pytest.importorskip("stable_baselines3")
         from stable_baselines3 import PPO
 
-        from confine_env.sb3_vec_env import ConfineSB3VecEnv
+        from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
         PPO("MlpPolicy", ConfineSB3VecEnv(num_envs=2, **kwargs), seed=0, device="cpu").save(tmp_path / "m")
         spec = str(tmp_path / "m.zip")
@@ -77,7 +77,7 @@ def test_finished_lanes_rest_while_the_batch_plays_on(monkeypatch):
     a fresh draw with the open loop still counting from the old episode: its leaders dived through
     the followers again and again, some 200 substeps per step, and the phased M = 3 evaluation from
     the 0.4 ball took minutes instead of seconds (with the same results)."""
-    from confine_env.episodes import EpisodeBatch
+    from confine_env.core.episodes import EpisodeBatch
 
     counts, ended = [], []
     step = EpisodeBatch.step

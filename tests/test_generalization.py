@@ -10,7 +10,7 @@ import pytest
 
 from baselines import generalization
 from baselines.generalization import SUITE, run_suite
-from confine_env.scenarios import make_scenario
+from confine_env.core.scenarios import make_scenario
 
 
 def test_the_suite_covers_the_variants_the_issue_lists():
@@ -49,7 +49,7 @@ def test_a_model_that_cannot_read_a_variant_is_not_applicable(tmp_path):
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
 
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+    from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
     model = PPO("MlpPolicy", ConfineSB3VecEnv(2), n_steps=8, batch_size=16, device="cpu", seed=0)
     path = str(tmp_path / "plain.zip")

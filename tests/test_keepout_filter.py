@@ -5,10 +5,10 @@ the keep-out disk ever enters it, measured by the env's own keep-out check."""
 import numpy as np
 import pytest
 
-from confine_env.engine import BatchEngine
-from confine_env.keepout_filter import filter_keepout
-from confine_env.rewards import closest_approach
-from confine_env.scenarios import make_scenario
+from confine_env.core.engine import BatchEngine
+from confine_env.core.keepout_filter import filter_keepout
+from confine_env.core.rewards import closest_approach
+from confine_env.core.scenarios import make_scenario
 
 R, DT, VMAX = 1.0, 0.02, 15.0
 

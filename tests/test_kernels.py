@@ -11,9 +11,9 @@ import pytest
 import confine_env  # noqa: F401
 from agents import OpenLoopLeader
 from benchmarks.reference import closest_leader_distance, reference_interval
-from confine_env import kernels
-from confine_env.engine import reason_name
-from confine_env.params import Physics
+from confine_env.core import kernels
+from confine_env.core.engine import reason_name
+from confine_env.core.params import Physics
 
 TOL = 1e-6
 

@@ -35,7 +35,7 @@ def test_open_loop_spec_accepts_omega_zero_and_fractions():
 
 def test_a_plan_spec_builds_a_planner_with_the_options_given():
     from agents.planning import PlannerOptions, PlanningLeader
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario("case1")
     default = load_policy("plan:open_loop", sc)
@@ -53,7 +53,7 @@ def test_a_models_training_only_options_stay_out_of_its_evaluation(tmp_path):
     yaml = pytest.importorskip("yaml")  # the train extra
 
     from agents.sb3 import _TRAINING_ONLY, model_env_kwargs
-    from confine_env.params import RewardOptions
+    from confine_env.core.params import RewardOptions
 
     shaping = {f.name for f in dataclasses.fields(RewardOptions)} - {"escape_factor"}
     assert shaping <= set(_TRAINING_ONLY)

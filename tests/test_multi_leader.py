@@ -21,8 +21,9 @@ from pettingzoo.test import (  # noqa: E402
     state_test,
 )
 
-from confine_env import kernels, multi_leader_v1  # noqa: E402
-from confine_env.params import Physics  # noqa: E402
+from confine_env import multi_leader_v1  # noqa: E402
+from confine_env.core import kernels  # noqa: E402
+from confine_env.core.params import Physics  # noqa: E402
 
 
 def _no_warnings(fn, *args, **kwargs):
@@ -152,8 +153,8 @@ def test_roa_with_several_leaders_matches_multi_leader_episodes():
     PettingZoo env started from the same draws, and the radius decides some draws each way."""
     from agents import PhasedOpenLoopLeaders
     from confine_env import make_scenario
-    from confine_env.engine import sample_followers
-    from confine_env.roa import confinement_probability
+    from confine_env.analysis.roa import confinement_probability
+    from confine_env.core.engine import sample_followers
 
     sc = make_scenario("case1", n_leaders=2, horizon=5.0)
     res = confinement_probability(sc, PhasedOpenLoopLeaders(sc, direction=-1), 0.15, samples=12, seed=4,
@@ -173,7 +174,7 @@ def test_evaluate_on_the_multi_leader_env_reports_the_episodes_metrics(tmp_path)
     import json
 
     from baselines.evaluate import evaluate, format_table
-    from confine_env.roa import wilson_interval
+    from confine_env.analysis.stats import wilson_interval
 
     rows = evaluate(["open_loop:cw", "open_loop:ccw"], episodes=3, out=str(tmp_path), n_leaders=2, horizon=2.0)
     assert [r.policy for r in rows] == ["open_loop:cw (M=2)", "open_loop:ccw (M=2)"]

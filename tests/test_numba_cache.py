@@ -1,4 +1,4 @@
-"""numba's on-disk cache is keyed by a hash of the compiled sources (confine_env/_numba_cache.py)."""
+"""numba's on-disk cache is keyed by a hash of the compiled sources (confine_env/core/_numba_cache.py)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from confine_env import _numba_cache, kernels
+from confine_env.core import _numba_cache, kernels
 
 
 def _copy_sources(dest: Path) -> list[Path]:
@@ -27,7 +27,7 @@ def test_editing_any_compiled_source_changes_the_cache_dir(tmp_path):
     assert before == _numba_cache.source_hash(_numba_cache.compiled_sources(), _numba_cache.PACKAGE_DIR)
     seen = {before}
     for name in ("kernels.py", "rewards.py", "observations.py", "trajectories.py"):
-        path = tmp_path / name
+        path = tmp_path / "core" / name
         original = path.read_bytes()
         path.write_bytes(original + b"# an edit\n")
         seen.add(_numba_cache.source_hash(_numba_cache.compiled_sources(tmp_path), tmp_path))
@@ -70,9 +70,10 @@ def test_an_edited_callee_in_another_module_is_not_run_stale(tmp_path):
     """The trap itself: numba checks ``g``'s cache against caller.py only, so without the hashed
     directory the cached ``g`` would keep returning the old ``f``'s value after callee.py changes."""
     pkg = tmp_path / "pkg"
-    pkg.mkdir()
-    shutil.copy(Path(_numba_cache.__file__), pkg / "_numba_cache.py")
-    (pkg / "__init__.py").write_text("from pkg import _numba_cache  # noqa: F401\n")
+    (pkg / "core").mkdir(parents=True)  # the package's layout: the locator in core/, the cache above it
+    shutil.copy(Path(_numba_cache.__file__), pkg / "core" / "_numba_cache.py")
+    (pkg / "core" / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text("from pkg.core import _numba_cache  # noqa: F401\n")
     (pkg / "caller.py").write_text(_CALLER)
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from confine_env.env import ConfineEnv
+from confine_env.envs.single import ConfineEnv
 
 
 def test_a_nan_state_entry_encodes_as_zero_and_leaves_the_others_alone():
@@ -55,7 +55,7 @@ def test_sorted_state_of_fewer_lanes_than_followers():
     """``state()`` with the sorted encoding, one lane and five followers (more followers than lanes:
     the encoder's scratch arrays are per follower), then three lanes."""
     from confine_env import make_scenario
-    from confine_env.engine import BatchEngine
+    from confine_env.core.engine import BatchEngine
 
     sc = make_scenario("case1", n_followers=5, n_leaders=2)
     for lanes in (1, 3):
@@ -73,7 +73,7 @@ def test_sorted_followers_at_equal_distances_keep_their_label_order():
     the same distance from the target stay in label order, in the observation and in the state,
     for a few followers and for many (the encoder sorts each lane in place)."""
     from confine_env import make_scenario
-    from confine_env.engine import BatchEngine
+    from confine_env.core.engine import BatchEngine
 
     # offsets with exactly equal squared lengths: (r, 0), (0, r), (-r, 0), (0, -r), (3 s, 4 s), ...
     base = np.array([[1, 0], [0, 1], [-1, 0], [0, -1], [0.75, 1], [1, 0.75], [-0.75, 1], [1, -0.75]])
@@ -102,7 +102,7 @@ def test_sorted_followers_at_equal_distances_keep_their_label_order():
 def test_a_nan_follower_is_listed_last_by_the_sorted_encoding():
     """As numpy's argsort does with a NaN key: the other followers keep their distance order."""
     from confine_env import make_scenario
-    from confine_env.engine import BatchEngine
+    from confine_env.core.engine import BatchEngine
 
     engine = BatchEngine(make_scenario("case1", n_followers=4), 1, "sorted")
     engine.reset(np.arange(1), [np.random.default_rng(0)], {"init_radius": 0.6})
@@ -120,8 +120,8 @@ def test_the_encoders_refuse_an_output_that_is_not_c_contiguous():
     from numba.core.errors import TypingError
 
     from confine_env import make_scenario
-    from confine_env.engine import BatchEngine
-    from confine_env.observations import encode_agents_into, encode_state_into
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.observations import encode_agents_into, encode_state_into
 
     e = BatchEngine(make_scenario("case1", n_followers=2), 2)
     e.reset(np.arange(2), [np.random.default_rng(k) for k in range(2)])

@@ -1,5 +1,5 @@
 """Observation values, entry by entry, against formulas written here independently of
-``confine_env.observations``: for every encoding, the single env, the vector env, each agent of the
+``confine_env.core.observations``: for every encoding, the single env, the vector env, each agent of the
 multi-leader env and its ``state()``, with a moving target, non-zero follower velocities and R != 1;
 and every entry inside the bounds its space declares, in all three envs."""
 
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import confine_env  # noqa: F401
-from confine_env.env import ConfineEnv
-from confine_env.vector_env import ConfineVectorEnv
+from confine_env.envs.single import ConfineEnv
+from confine_env.envs.vector import ConfineVectorEnv
 
 ENV_ID = "confine_env/Confine-v0"
 

@@ -204,7 +204,7 @@ def test_phased_leaders_predict_without_state():
 def test_open_loop_actions_validate_omega_and_radius():
     """omega in [0, pi / dt) and a finite radius > 0; at omega = 0 the leader only follows the target."""
     from confine_env import make_scenario
-    from confine_env.open_loop import open_loop_actions
+    from confine_env.core.open_loop_path import open_loop_actions
 
     sc = make_scenario("case1", horizon=1.0)
     g = sc.trajectory.position(np.arange(sc.max_steps + 1) * sc.dt / sc.T)
@@ -227,8 +227,8 @@ def test_a_speed_bound_at_the_orbits_largest_component_is_admissible_and_clipped
     """The secant's largest component relative to the bound may exceed 1 by 1e-12 (rounding): such an
     orbit is accepted and its actions are clipped into the box; 1e-11 beyond, or 1.5 x, it is refused."""
     from confine_env import make_scenario
-    from confine_env.open_loop import open_loop_actions
-    from confine_env.trajectories import Circle
+    from confine_env.core.open_loop_path import open_loop_actions
+    from confine_env.core.trajectories import Circle
 
     kw = {"horizon": 2.0, "trajectory": Circle(radius=2.0, turns=turns)}
     top = np.abs(open_loop_actions(make_scenario("case1", **kw), phase=0.0)).max() * 15.0
@@ -243,9 +243,9 @@ def test_a_speed_bound_at_the_orbits_largest_component_is_admissible_and_clipped
 def test_residual_mode_applies_the_open_loop_on_a_one_step_episode():
     """A horizon of one control step still has an open-loop base (one action): a zero correction
     moves the leader with the open loop's first velocity, not at rest."""
-    from confine_env.engine import BatchEngine
-    from confine_env.open_loop import open_loop_actions
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.open_loop_path import open_loop_actions
+    from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario("case1", residual=-1, horizon=0.02)
     assert sc.max_steps == 1

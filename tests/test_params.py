@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import confine_env.scenarios as scenarios_module
+import confine_env.core.scenarios as scenarios_module
 from confine_env import make_scenario, scenario_names
-from confine_env.params import Integrator, Physics, RewardOptions, Robot, Scenario, as_finite
-from confine_env.scenarios import ROBOTS, flat_parameters
+from confine_env.core.params import Integrator, Physics, RewardOptions, Robot, Scenario, as_finite
+from confine_env.core.scenarios import ROBOTS, flat_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 

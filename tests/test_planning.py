@@ -14,11 +14,11 @@ import confine_env  # noqa: F401  (registers the envs)
 from agents.loading import load_policy
 from agents.open_loop import OpenLoopLeader
 from agents.planning import PERTURBATIONS, PlannerOptions, PlanningLeader, parse_planner_options
+from agents.planning_cost import PlanCost, RolloutCost
 from agents.spec import parse_policy_spec
-from confine_env.engine import BatchEngine
-from confine_env.planning_cost import PlanCost, RolloutCost
-from confine_env.roa import confinement_probability
-from confine_env.scenarios import make_scenario
+from confine_env.analysis.roa import confinement_probability
+from confine_env.core.engine import BatchEngine
+from confine_env.core.scenarios import make_scenario
 
 MODEL = os.path.join(os.path.dirname(__file__), "..", "baselines", "models", "ppo_case1.zip")
 FAST = dict(candidates=6, horizon=0.4, period=4, lazy=False)  # small searches: seconds, not minutes
@@ -194,7 +194,7 @@ def test_plan_specs():
 
 def test_with_several_leaders_it_plans_them_together_and_reduces_to_the_shared_policy():
     pytest.importorskip("stable_baselines3")
-    from confine_env.roa import leader_actions
+    from confine_env.core.policy import leader_actions
 
     m2 = os.path.join(os.path.dirname(MODEL), "ppo_m2.zip")
     scenario = make_scenario("case1", residual=-1, residual_scale=0.5, n_leaders=2)

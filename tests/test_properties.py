@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from confine_env.env import ConfineEnv
+from confine_env.envs.single import ConfineEnv
 
 finite32 = st.floats(allow_nan=False, allow_infinity=False, width=32)
 actions = st.lists(st.tuples(finite32, finite32), min_size=1, max_size=40)

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import confine_env  # noqa: F401
-from confine_env.randomization import Randomization, draw_scenario
-from confine_env.scenarios import make_scenario
-from confine_env.trajectories import Circle, Line, Waypoints
+from confine_env.core.randomization import Randomization, draw_scenario
+from confine_env.core.scenarios import make_scenario
+from confine_env.core.trajectories import Circle, Line, Waypoints
 
 ENV_ID = "confine_env/Confine-v0"
 CASE1_SPEED = 2 * math.pi * 2.0 / (40 * math.pi)  # Case 1's circle: 4 pi long, traversed in T = 40 pi
@@ -100,7 +100,7 @@ def test_randomised_single_env_replays_from_its_seed():
 
 def test_randomised_training_env_is_reproducible_and_truncates_at_a_redraw():
     pytest.importorskip("stable_baselines3")
-    from confine_env.sb3_vec_env import make_sb3_vec_env
+    from confine_env.wrappers.sb3 import make_sb3_vec_env
 
     def run(seed, redraw_every=5):
         venv = make_sb3_vec_env(6, randomization=True, randomization_groups=3, redraw_every=redraw_every,
@@ -133,7 +133,7 @@ def test_the_training_env_redraws_every_redraw_every_steps_after_reset():
     pytest.importorskip("stable_baselines3")
     from gymnasium.error import ResetNeeded
 
-    from confine_env.sb3_vec_env import RandomizedSB3VecEnv
+    from confine_env.wrappers.sb3 import RandomizedSB3VecEnv
 
     venv = RandomizedSB3VecEnv(2, groups=1, redraw_every=2, residual=-1)
     zero = np.zeros((2, 2))
@@ -153,7 +153,7 @@ def test_the_training_env_seeds_each_group_from_its_documented_stream():
     ``default_rng(seed)``, the seed from [0, 2**31) (what ``tools/randomized_seeds.py`` relies on
     for evaluation seeds disjoint from training): rebuilt here from that stream alone."""
     pytest.importorskip("stable_baselines3")
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv, RandomizedSB3VecEnv
+    from confine_env.wrappers.sb3 import ConfineSB3VecEnv, RandomizedSB3VecEnv
 
     venv = RandomizedSB3VecEnv(5, groups=2, redraw_every=50, residual=-1)
     assert venv.randomization == Randomization() and venv.max_followers == 10  # the default ranges
@@ -174,7 +174,7 @@ def test_the_training_env_seeds_each_group_from_its_documented_stream():
                                          ("redraw_every", 0)])
 def test_the_training_env_refuses_bad_groups_and_redraw_every(name, value):
     pytest.importorskip("stable_baselines3")
-    from confine_env.sb3_vec_env import RandomizedSB3VecEnv
+    from confine_env.wrappers.sb3 import RandomizedSB3VecEnv
 
     kwargs = {"groups": 2, "redraw_every": 10, name: value}
     with pytest.raises(ValueError, match=name):
@@ -183,7 +183,7 @@ def test_the_training_env_refuses_bad_groups_and_redraw_every(name, value):
 
 def test_make_sb3_vec_env_uses_eight_groups_or_one_lane_per_group():
     pytest.importorskip("stable_baselines3")
-    from confine_env.sb3_vec_env import make_sb3_vec_env
+    from confine_env.wrappers.sb3 import make_sb3_vec_env
 
     assert len(make_sb3_vec_env(16, randomization=True).parts) == 8
     assert [p.num_envs for p in make_sb3_vec_env(5, randomization=True).parts] == [1] * 5

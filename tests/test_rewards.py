@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from confine_env import make_scenario
-from confine_env.rewards import outcome
+from confine_env.core.rewards import outcome
 
 
 def _fol(points):
@@ -237,7 +237,7 @@ def test_leash_factor_range_is_named(bad):
 
 
 def test_a_leader_beyond_the_leash_ends_the_episode_only_when_asked():
-    from confine_env.engine import BatchEngine, reason_name
+    from confine_env.core.engine import BatchEngine, reason_name
 
     for terminate in (False, True):
         sc = make_scenario("case1", leash_factor=2.0, terminate_on_leash=terminate, horizon=1.0)

@@ -12,7 +12,8 @@ import pytest
 
 from agents import OpenLoopLeader
 from confine_env import make_scenario
-from confine_env.roa import confinement_probability, r50, wilson_interval
+from confine_env.analysis.roa import confinement_probability, r50
+from confine_env.analysis.stats import wilson_interval
 
 
 def test_wilson_interval_known_values():
@@ -88,7 +89,8 @@ def test_sweep_is_the_per_radius_estimates_and_its_progress_counts_add_up(tmp_pa
     """``sweep`` plays each radius on the same seed (common random numbers), so its rows are the
     single estimates; the progress callbacks count every control step of every batch, and every
     draw decided exactly once."""
-    from confine_env.roa import plot_sweep, sweep
+    from confine_env.analysis.plots import plot_sweep
+    from confine_env.analysis.roa import sweep
 
     sc = make_scenario("case1", horizon=3.0)
     leader = OpenLoopLeader(sc, direction=-1)

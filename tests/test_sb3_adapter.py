@@ -8,8 +8,8 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecCheckNan, VecMonitor, VecNormalize
 
-from confine_env.env import ConfineEnv
-from confine_env.sb3_vec_env import ConfineSB3VecEnv
+from confine_env.envs.single import ConfineEnv
+from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
 ESCAPING = [[2.0, 0.0, -3.0, 0.0]]  # one follower running away from the leader: escapes after about 50 steps
 
@@ -168,7 +168,7 @@ def test_a_list_of_initial_balls_splits_the_episodes_and_keeps_row_seeding():
     """``init_radius=[...]``: episodes split over the balls in order (the first parts take the
     remainder); a part whose rows start at row s seeds its episode b with ``seed + s + b``, as it
     would alone, so the seeds stay distinct and each episode starts as alone with its ball."""
-    from confine_env.sb3_vec_env import ConcatSB3VecEnv, make_sb3_vec_env
+    from confine_env.wrappers.sb3 import ConcatSB3VecEnv, make_sb3_vec_env
 
     venv = make_sb3_vec_env(5, init_radius=[0.0, 0.3], n_leaders=2)
     assert isinstance(venv, ConcatSB3VecEnv) and [p.n_episodes for p in venv.parts] == [3, 2]
@@ -187,7 +187,7 @@ def test_a_list_of_initial_balls_splits_the_episodes_and_keeps_row_seeding():
 def test_a_list_of_horizons_truncates_each_part_at_its_own():
     """``horizon=[...]``: the first part's episodes truncate (bootstrapped, ``TimeLimit.truncated``)
     at the short horizon, the second part's run on; one list-valued mixture at a time."""
-    from confine_env.sb3_vec_env import ConcatSB3VecEnv, make_sb3_vec_env
+    from confine_env.wrappers.sb3 import ConcatSB3VecEnv, make_sb3_vec_env
 
     venv = make_sb3_vec_env(4, horizon=[0.05, 30.0])
     assert isinstance(venv, ConcatSB3VecEnv) and [p.n_episodes for p in venv.parts] == [2, 2]

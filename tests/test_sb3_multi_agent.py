@@ -12,7 +12,7 @@ pytest.importorskip("pettingzoo")
 
 from agents import PhasedOpenLoopLeaders  # noqa: E402
 from confine_env import multi_leader_v1  # noqa: E402
-from confine_env.sb3_vec_env import ConfineSB3VecEnv  # noqa: E402
+from confine_env.wrappers.sb3 import ConfineSB3VecEnv  # noqa: E402
 
 
 def test_rows_are_the_agents_of_each_episode():

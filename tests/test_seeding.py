@@ -7,7 +7,7 @@ import pytest
 from gymnasium import error
 from gymnasium.utils import seeding
 
-from confine_env.seeding import PrecomputedSeedSequence, seed_words, seeded_generators
+from confine_env.core.seeding import PrecomputedSeedSequence, seed_words, seeded_generators
 
 EDGE_SEEDS = [0, 1, 2, 7, 2**31, 2**32 - 1, 2**32, 2**32 + 1, 2**63, 2**64 - 1]
 
@@ -70,7 +70,7 @@ def test_a_pickled_generator_continues_its_stream():
 
 def test_a_bad_seed_in_a_list_reseeds_no_lane():
     """The seeds are all checked before any lane's generator is replaced."""
-    from confine_env.vector_env import ConfineVectorEnv
+    from confine_env.envs.vector import ConfineVectorEnv
 
     failed, clean = ConfineVectorEnv(num_envs=3), ConfineVectorEnv(num_envs=3)
     failed.reset(seed=0)

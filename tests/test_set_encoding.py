@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import confine_env  # noqa: F401
-from confine_env.engine import BatchEngine
-from confine_env.scenarios import make_scenario
-from confine_env.vector_env import ConfineVectorEnv
+from confine_env.core.engine import BatchEngine
+from confine_env.core.scenarios import make_scenario
+from confine_env.envs.vector import ConfineVectorEnv
 
 ENV_ID = "confine_env/Confine-v0"
 
@@ -61,7 +61,7 @@ def test_set_slots_clip_each_entry_on_both_sides_and_leave_padding_zero(n_leader
     two lanes (the second's followers within them), against the written-out layout, for each
     agent (with two leaders the slots start after the other leader's 4 entries); pheeno's R != 1
     and velocity_scale != 1 keep each normaliser apart."""
-    from confine_env.observations import encode_agents_into, observation_scales
+    from confine_env.core.observations import encode_agents_into, observation_scales
 
     sc = make_scenario("pheeno", n_followers=3)
     slots, R, vs, vmax = 5, sc.physics.R, sc.velocity_scale, sc.leader_max_speed
@@ -127,7 +127,7 @@ def test_bad_encoding_options_name_the_parameter():
 def test_set_layout_sizes_and_bounds_with_several_leaders(n_leaders):
     """The module docstring's tables, entry by entry: the agent's 6, 4 per other leader, then 5 per
     slot (position and velocity bounded by 10, presence by 1)."""
-    from confine_env.observations import head_size, observation_bounds, observation_size
+    from confine_env.core.observations import head_size, observation_bounds, observation_size
 
     slots, n = 4, 2
     head = [10, 10, 10, 10, 1, 1] + [10, 10, 1, 1] * (n_leaders - 1)
@@ -142,7 +142,7 @@ def test_set_layout_sizes_and_bounds_with_several_leaders(n_leaders):
 
 def test_vector_and_sb3_envs_share_the_set_layout():
     pytest.importorskip("stable_baselines3")
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+    from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
     venv = ConfineVectorEnv(3, n_followers=2, observation_encoding="set", max_followers=4)
     sb3 = ConfineSB3VecEnv(3, n_followers=2, observation_encoding="set", max_followers=4)
@@ -159,7 +159,7 @@ def _set_policy(slots: int, seed: int = 0):
     from stable_baselines3 import PPO
 
     from agents.set_features import FollowerSetExtractor
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv
+    from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
     torch.manual_seed(seed)
     env = ConfineSB3VecEnv(2, n_followers=1, observation_encoding="set", max_followers=slots)
@@ -241,7 +241,7 @@ def test_the_extractor_refuses_an_observation_that_is_not_set_encoded():
 # --------------------------------------------------------------- several counts at once
 def test_mixed_counts_rows_are_the_single_count_envs():
     pytest.importorskip("stable_baselines3")
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv, make_sb3_vec_env
+    from confine_env.wrappers.sb3 import ConfineSB3VecEnv, make_sb3_vec_env
 
     mixed = make_sb3_vec_env(7, n_followers=[1, 4, 2], residual=-1)
     assert [p.num_envs for p in mixed.parts] == [3, 2, 2] and mixed.observation_space.shape == (26,)
@@ -270,7 +270,7 @@ def test_mixed_counts_env_speaks_the_vec_env_protocol_row_by_row():
     """num_envs, the row -> part map of get_attr/set_attr/env_method (negative and out-of-range rows
     as in DummyVecEnv), env_is_wrapped, and a one-part mix, which is that part."""
     pytest.importorskip("stable_baselines3")
-    from confine_env.sb3_vec_env import ConcatSB3VecEnv, ConfineSB3VecEnv, make_sb3_vec_env
+    from confine_env.wrappers.sb3 import ConcatSB3VecEnv, ConfineSB3VecEnv, make_sb3_vec_env
 
     mixed = make_sb3_vec_env(9, n_followers=[1, 2, 3], residual=-1)
     assert mixed.num_envs == 9 and [p.num_envs for p in mixed.parts] == [3, 3, 3]
@@ -313,7 +313,7 @@ def test_a_set_model_is_evaluated_on_its_own_encoding(tmp_path):
 
     from agents.loading import load_policy, policy_env_kwargs
     from baselines.evaluate import run_episodes
-    from confine_env.roa import confinement_probability
+    from confine_env.analysis.roa import confinement_probability
 
     model = _set_policy(6)
     path = tmp_path / "model.zip"

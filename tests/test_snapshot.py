@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from confine_env.engine import BatchEngine
-from confine_env.scenarios import make_scenario
+from confine_env.core.engine import BatchEngine
+from confine_env.core.scenarios import make_scenario
 
 
 def _engine(b: int, **kw) -> BatchEngine:
@@ -56,7 +56,7 @@ def test_one_lanes_info_is_that_lane_of_every_lanes_info(n_leaders):
     """``lane_info`` (the single env's, written out key by key for speed) and ``infos`` (every
     lane's) give the same keys, in :data:`INFO_KEYS` order, and lane b's values, with Python
     scalars where the batch has a vector."""
-    from confine_env.engine import INFO_KEYS
+    from confine_env.core.engine import INFO_KEYS
 
     engine = BatchEngine(make_scenario("case1", n_followers=2, n_leaders=n_leaders), 3)
     engine.reset(np.arange(3), [np.random.default_rng(k) for k in range(3)])

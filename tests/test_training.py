@@ -21,7 +21,7 @@ from stable_baselines3 import PPO, SAC
 
 from baselines.evaluate import SHIPPED_MODEL, evaluate
 from baselines.train import train
-from confine_env.env import ConfineEnv
+from confine_env.envs.single import ConfineEnv
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SMALL = {"n_steps": 64, "batch_size": 256, "n_epochs": 2}
@@ -200,8 +200,8 @@ def test_generalist_recipe_smoke_run_is_reproducible_and_evaluates_on_other_n(tm
     saves its encoding in config.yml, a second run with the same seed saves the same weights, and
     the model plays a scenario with another N than any it was built on."""
     from agents.loading import load_policy
-    from confine_env.engine import BatchEngine
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.scenarios import make_scenario
 
     def run(name):
         return train("ppo", seed=5, timesteps=768, n_envs=6, run_dir=str(tmp_path / name), eval_episodes=2,

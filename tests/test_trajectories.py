@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from confine_env.trajectories import Case2Curve, Circle, FunctionTrajectory, Line, Waypoints
+from confine_env.core.trajectories import Case2Curve, Circle, FunctionTrajectory, Line, Waypoints
 
 TRAJECTORIES = [
     Circle(), Circle(radius=3, turns=2.5, center=(1, -1), phase=0.7), Case2Curve(), Line((1, 2), (-3, 5)),

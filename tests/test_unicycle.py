@@ -143,8 +143,8 @@ def test_speed_and_turn_rate_bounds_hold_and_bind(bound):
 def test_a_reset_robot_heads_away_from_the_leader_with_an_empty_integrator():
     """Each robot starts facing straight away from the leader (the paper's heading reference) with
     its PI integrator at zero and its state on the point-mass follower's."""
-    from confine_env.engine import BatchEngine
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario("pheeno", follower_model="unicycle", n_followers=3)
     engine = BatchEngine(sc, 2)
@@ -164,8 +164,8 @@ def test_a_reset_robot_heads_away_from_the_leader_with_an_empty_integrator():
 def test_threads_do_not_change_a_robot_episode():
     """``num_threads`` only shares the point-mass kernel's lane blocks; a robot lane has its own
     integrator, and its episode (state, substep count, outcome) is the same with any thread count."""
-    from confine_env.engine import BatchEngine
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario("pheeno", follower_model="unicycle", n_followers=2)
     engines = [BatchEngine(sc, 3, num_threads=n) for n in (1, 2)]
@@ -182,8 +182,8 @@ def test_a_robot_lane_whose_integration_fails_keeps_its_state_and_leaves_the_oth
     """A follower exactly on the leader makes the RK4 step non-finite: that lane ends with
     integration_failed and keeps the state of the step's start (robot, held leader position,
     next sensing time), while the other lanes step exactly as they would without it."""
-    from confine_env.engine import REASON_INTEGRATION, BatchEngine
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.engine import REASON_INTEGRATION, BatchEngine
+    from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario("pheeno", follower_model="unicycle", n_followers=2, robot_sensing_period=0.25)
     followers = np.array([[[80.0, 5.0, 0.0, 0.0], [60.0, -30.0, 0.0, 0.0]],

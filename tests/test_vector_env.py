@@ -10,8 +10,8 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import confine_env  # noqa: F401
-from confine_env.env import ConfineEnv
-from confine_env.vector_env import ConfineVectorEnv
+from confine_env.envs.single import ConfineEnv
+from confine_env.envs.vector import ConfineVectorEnv
 
 ENV_ID = "confine_env/Confine-v0"
 

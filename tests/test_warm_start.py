@@ -7,7 +7,7 @@ import yaml
 from stable_baselines3 import PPO
 
 from baselines.warm_start import load_policy_weights, widen_leader_columns
-from confine_env.sb3_vec_env import ConfineSB3VecEnv
+from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
 KW = dict(net_arch=[8, 8], log_std_init=-1.0)
 

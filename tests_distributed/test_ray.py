@@ -64,8 +64,8 @@ def test_two_task_sweep_writes_both_rows(tmp_path):
 
 def test_roa_over_ray_tasks_plays_the_single_run_draws():
     from baselines.ray_sweep import distributed_roa
-    from confine_env.roa import confinement_probability
-    from confine_env.scenarios import make_scenario
+    from confine_env.analysis.roa import confinement_probability
+    from confine_env.core.scenarios import make_scenario
 
     overrides = {"horizon": 20.0}
     ray_rows = distributed_roa("case1", overrides, "open_loop", [0.125], 12, 3, chunks=3, progress=False,
@@ -79,6 +79,6 @@ def test_roa_over_ray_tasks_plays_the_single_run_draws():
 
 def _open_loop(overrides):
     from agents.open_loop import OpenLoopLeader
-    from confine_env.scenarios import make_scenario
+    from confine_env.core.scenarios import make_scenario
 
     return OpenLoopLeader(make_scenario("case1", **overrides), direction=-1)

@@ -1,7 +1,7 @@
 """Replay the env seeds a randomised training run gave its lanes, and check them against the
 evaluation ranges.
 
-A :class:`~confine_env.sb3_vec_env.RandomizedSB3VecEnv` seeds each group's lanes from its own
+A :class:`~confine_env.wrappers.sb3.RandomizedSB3VecEnv` seeds each group's lanes from its own
 generator at every redraw, so its lane seeds are not a fixed range like a plain run's
 ``seed .. seed + n_envs - 1``. They follow from the run's seed alone, though, so this script
 replays the draws of a run (its ``config.yml``): the training env's (at ``reset`` and at every
@@ -29,7 +29,7 @@ SELECTION_SEED = 1_000_000  # baselines.train.SELECTION_SEED
 
 def lane_seeds(env_kwargs: dict, n_envs: int, seed: int, draws: int) -> set[int]:
     """Every lane seed of ``draws`` draws of a randomised env built like the training run's."""
-    from confine_env.sb3_vec_env import ConfineSB3VecEnv, make_sb3_vec_env
+    from confine_env.wrappers.sb3 import ConfineSB3VecEnv, make_sb3_vec_env
 
     seen: set[int] = set()
     original = ConfineSB3VecEnv.seed

@@ -30,7 +30,7 @@ confine_env/Confine-v0:
 
 # `confine train --recipe generalist`: one residual policy for any N up to 10, other targets and
 # other physics. The set encoding (max_followers=10) and the deep-set extractor make it independent
-# of the followers' order and count. Domain randomisation (confine_env/randomization.py, default
+# of the followers' order and count. Domain randomisation (confine_env/core/randomization.py, default
 # ranges but the target speed): 16 groups of 6 lanes, each group a drawn scenario, all redrawn every 1500 steps (30 s).
 # Model selection plays drawn scenarios too, redrawn only after the full horizon.
 generalist:

@@ -2,7 +2,7 @@
 
 A MyST page that contains the block
 
-    ```{docstring} confine_env.env.ConfineEnv
+    ```{docstring} confine_env.envs.single.ConfineEnv
     ```
 
 gets, in its place, the docstring of that object (``inspect.getdoc``), read as MyST markdown.
@@ -13,7 +13,7 @@ page, so the docstring's headings become sections of the page. On the way in:
 
 * doctest lines (``>>>`` and their output) become ``pycon`` code blocks, and an inline
   literal that spans lines is joined into one line;
-* reST roles (``:class:`~confine_env.params.Scenario```) become MyST roles;
+* reST roles (``:class:`~confine_env.core.params.Scenario```) become MyST roles;
 * equation labels (``eq:MainSys``) link to the table of equation labels, and ``PAPER-NOTES``
   or "docs: notes on the paper" links to the errata, both on the page "Notes on the paper".
 

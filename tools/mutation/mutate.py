@@ -32,7 +32,7 @@ CLIP      a clamp dropped: ``_clip(x, b)``, ``np.clip(x, lo, hi)`` and ``min(c, 
 ========  =====================================================================
 
 numba's cache: the package keeps its cache in a directory named after a hash of its compiled
-sources (confine_env/_numba_cache.py), so a mutant of a compiled module would start from a cold
+sources (confine_env/core/_numba_cache.py), so a mutant of a compiled module would start from a cold
 cache (about a minute of compiling on 2 cores). Each such mutant gets a fresh cache directory
 seeded with the baseline's entries except those of the mutated module and of the modules whose
 compiled code inlines it (``drop`` below); numba recompiles only those. A mutant of a pure-Python
@@ -71,15 +71,15 @@ class Target:
 
 # Per-module test selections: the tests that exercise the module, fastest and sharpest first.
 TARGETS: dict[str, Target] = {
-    "confine_env/observations.py": Target(
+    "confine_env/core/observations.py": Target(
         ("tests/test_observations.py", "tests/test_observation_edges.py", "tests/test_properties.py",
          "tests/test_env.py", "tests/test_set_encoding.py"),
         drop=("observations.", "engine.")),
-    "confine_env/rewards.py": Target(
+    "confine_env/core/rewards.py": Target(
         ("tests/test_rewards.py", "tests/test_env.py", "tests/test_properties.py", "tests/test_open_loop.py",
          "tests/test_multi_leader.py"),
         drop=("rewards.", "engine.")),
-    "confine_env/engine.py": Target(
+    "confine_env/core/engine.py": Target(
         ("tests/test_observations.py", "tests/test_observation_edges.py", "tests/test_snapshot.py",
          "tests/test_rewards.py", "tests/test_env.py", "tests/test_vector_env.py", "tests/test_properties.py",
          "tests/test_open_loop.py", "tests/test_roa.py", "tests/test_unicycle.py", "tests/test_multi_leader.py",
@@ -87,12 +87,12 @@ TARGETS: dict[str, Target] = {
          "--deselect", "tests/test_multi_leader.py::test_shared_policy_ppo_with_a_seed_is_reproducible",
          "--deselect", "tests/test_roa.py::test_cli_json"),  # training and a subprocess: slow, and covered
         drop=("engine.",)),
-    "confine_env/vector_env.py": Target(("tests/test_vector_env.py", "tests/test_torchrl.py")),
-    "confine_env/episodes.py": Target(("tests/test_vector_env.py", "tests/test_sb3_adapter.py",
+    "confine_env/envs/vector.py": Target(("tests/test_vector_env.py", "tests/test_torchrl.py")),
+    "confine_env/core/episodes.py": Target(("tests/test_vector_env.py", "tests/test_sb3_adapter.py",
                                        "tests/test_sb3_multi_agent.py", "tests/test_torchrl.py")),
-    "confine_env/sb3_vec_env.py": Target(("tests/test_sb3_adapter.py", "tests/test_sb3_multi_agent.py",
+    "confine_env/wrappers/sb3.py": Target(("tests/test_sb3_adapter.py", "tests/test_sb3_multi_agent.py",
                                           "tests/test_set_encoding.py", "tests/test_randomization.py")),
-    "confine_env/open_loop.py": Target(("tests/test_open_loop.py", "tests/test_multi_leader.py",
+    "confine_env/core/open_loop_path.py": Target(("tests/test_open_loop.py", "tests/test_multi_leader.py",
                                         "tests/test_policy_spec.py")),
     "agents/loading.py": Target(("tests/test_loading.py", "tests/test_policy_spec.py", "tests/test_evaluate.py",
                                  "tests/test_training.py",
@@ -105,29 +105,30 @@ TARGETS: dict[str, Target] = {
 # Keyed by "path | the original source line, stripped | operator | replacement", so that edits
 # elsewhere in the file (which move line numbers) do not lose them.
 EQUIVALENT: dict[str, str] = {
-    "confine_env/rewards.py | s = 0.0 | NUM | 1.0":
+    "confine_env/core/rewards.py | s = 0.0 | NUM | 1.0":
         "s keeps its initial value only when dd == 0, i.e. dx = dy = 0, and then px = ax + s dx = ax for any s",
-    "confine_env/rewards.py | if dd > 0.0: | CMP | >=":
+    "confine_env/core/rewards.py | if dd > 0.0: | CMP | >=":
         "with dd == 0 the quotient is 0 / 0 = NaN (error_model='numpy'); numba's max(0.0, NaN) returns 0.0, so s = 0 "
         "as in the original (test_a_leader_that_stands_still_is_measured_at_its_position checks that case)",
-    "confine_env/open_loop.py | if worst > 1.0 + 1e-12: | CMP | >=":
+    "confine_env/core/open_loop_path.py | if worst > 1.0 + 1e-12: | CMP | >=":
         "differs only when the largest secant component is exactly 1 + 1e-12 times the bound (in floating point)",
-    "confine_env/engine.py | self.fol[2:4, :, lanes] = robot_velocity(np.ascontiguousarray(self.robot[:, :, lanes]), "
-    "self._robot_args) | NUM | 5": "fol has 4 rows, so the slice 2:5 is the slice 2:4 (numpy clamps a slice's end)",
-    "confine_env/engine.py | threaded = self.robot is None and self.num_threads > 1 | CMP | >=":
+    "confine_env/core/engine.py | self.fol[2:4, :, lanes] = "
+    "robot_velocity(np.ascontiguousarray(self.robot[:, :, lanes]), self._robot_args) | NUM | 5":
+        "fol has 4 rows, so the slice 2:5 is the slice 2:4 (numpy clamps a slice's end)",
+    "confine_env/core/engine.py | threaded = self.robot is None and self.num_threads > 1 | CMP | >=":
         "one thread through the threaded kernel is bit-identical to the fused step (the threads contract, "
         "tests/test_vector_env.py); only the speed differs",
-    "confine_env/engine.py | threaded = self.robot is None and self.num_threads > 1 | NUM | 2":
+    "confine_env/core/engine.py | threaded = self.robot is None and self.num_threads > 1 | NUM | 2":
         "two threads through the fused step instead of the threaded kernel: bit-identical by the same "
         "contract; only the speed differs",
-    "confine_env/engine.py | self.fol[2:4] = robot_velocity(self.robot, self._robot_args) | NUM | 5":
+    "confine_env/core/engine.py | self.fol[2:4] = robot_velocity(self.robot, self._robot_args) | NUM | 5":
         "fol has 4 rows, so the slice 2:5 is the slice 2:4 (numpy clamps a slice's end)",
-    "confine_env/engine.py | away = followers[:, :, 0:2] - leaders[:, 0:1, :] | NUM | 2":
+    "confine_env/core/engine.py | away = followers[:, :, 0:2] - leaders[:, 0:1, :] | NUM | 2":
         "the robot model has one leader (n_leaders > 1 is refused with it), so leaders[:, 0:2] is leaders[:, 0:1]",
-    "confine_env/sb3_vec_env.py | options = self._options[0] if self._options and self._options[0] else None "
+    "confine_env/wrappers/sb3.py | options = self._options[0] if self._options and self._options[0] else None "
     "| BOOL | or": "the condition becomes always true, so an empty options dict is passed instead of None, "
                    "which EpisodeBatch.reset treats the same",
-    "confine_env/sb3_vec_env.py | self._steps += 1 | ARITH | -=":
+    "confine_env/wrappers/sb3.py | self._steps += 1 | ARITH | -=":
         "the count is read only as self._steps % self.redraw_every == 0, and in Python -k % n == 0 exactly when "
         "k % n == 0, so counting down redraws at the same steps",
 }
@@ -330,7 +331,7 @@ def copy_repo(dest: Path, source: Path = ROOT) -> None:
 
 
 def _compiled_hash(repo: Path) -> str:
-    """The numba cache hash of the copy's compiled sources (confine_env/_numba_cache.py's rule)."""
+    """The numba cache hash of the copy's compiled sources (confine_env/core/_numba_cache.py's rule)."""
     import hashlib
     import re
 

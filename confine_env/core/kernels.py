@@ -665,7 +665,7 @@ def integrate_interval(fol: np.ndarray, leader_pos: np.ndarray, leader_vel: np.n
 
 
 def kernel_args(physics, n_followers: int, rtol: float, atol: float) -> KernelParams:
-    """The kernel's parameters for a :class:`~confine_env.params.Physics` and N followers."""
+    """The kernel's parameters for a :class:`~confine_env.core.params.Physics` and N followers."""
     mode, n = power_mode(physics.alpha)
     return KernelParams(A=float(physics.A), k=float(physics.k), power_mode=mode, power_n=n,
                         alpha=float(physics.alpha), laplacian=physics.laplacian(n_followers),

@@ -1,6 +1,6 @@
 """Named presets and keyword overrides.
 
-``make_scenario(name, **overrides)`` returns a frozen :class:`~confine_env.params.Scenario`.
+``make_scenario(name, **overrides)`` returns a frozen :class:`~confine_env.core.params.Scenario`.
 Every parameter is a flat keyword (``make_scenario("case1", alpha=8, dt=0.01, rtol=1e-12,
 robot_heading_kp=4.0)``), whichever sub-dataclass holds it; an unknown keyword is a
 ``TypeError``. This is the one table of defaults (the ``robot_*`` rows are the robot model each
@@ -57,8 +57,8 @@ import dataclasses
 import math
 from collections.abc import Callable
 
-from confine_env.params import Integrator, Physics, RewardOptions, Robot, Scenario
-from confine_env.trajectories import Case2Curve, Circle, FunctionTrajectory, Trajectory
+from confine_env.core.params import Integrator, Physics, RewardOptions, Robot, Scenario
+from confine_env.core.trajectories import Case2Curve, Circle, FunctionTrajectory, Trajectory
 
 __all__ = ["SCENARIOS", "ROBOTS", "make_scenario", "scenario_names", "flat_parameters", "FOLLOWER_MODELS"]
 
@@ -164,11 +164,11 @@ def _base_robot(base: Scenario, preset: str | None) -> Robot:
 def make_scenario(scenario: str | Scenario = "case1", *, caller: str = "make_scenario", **overrides) -> Scenario:
     """Build a preset (or take a ``Scenario``) and apply keyword overrides.
 
-    Overrides are flat keywords: any field of :class:`~confine_env.params.Scenario`, of
-    :class:`~confine_env.params.Physics` (``A``, ``alpha``, ``graph``, ...), of
-    :class:`~confine_env.params.Integrator` (``rtol``, ``atol``, ``max_substeps``), of
-    :class:`~confine_env.params.RewardOptions` (``tracking_penalty``, ...), ``robot_`` plus a field
-    of :class:`~confine_env.params.Robot` (``robot_heading_kp``), or ``follower_model``
+    Overrides are flat keywords: any field of :class:`~confine_env.core.params.Scenario`, of
+    :class:`~confine_env.core.params.Physics` (``A``, ``alpha``, ``graph``, ...), of
+    :class:`~confine_env.core.params.Integrator` (``rtol``, ``atol``, ``max_substeps``), of
+    :class:`~confine_env.core.params.RewardOptions` (``tracking_penalty``, ...), ``robot_`` plus a field
+    of :class:`~confine_env.core.params.Robot` (``robot_heading_kp``), or ``follower_model``
     (``"point"`` or ``"unicycle"``). A ``robot_*`` keyword selects the robot model.
 
     Raises:

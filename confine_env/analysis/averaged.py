@@ -4,7 +4,7 @@ composite Jacobian for followers coupled over a graph.
 The averaged field is the mean over one leader orbit ``s in [0, 2 pi)`` of the follower
 dynamics with the leader at ``rho (cos s, sin s)``. It is computed by the periodic trapezoidal
 rule (spectrally accurate for a smooth periodic integrand) over the *same* compiled right-hand
-side the environments integrate (:func:`confine_env.kernels.follower_derivative`).
+side the environments integrate (:func:`confine_env.core.kernels.follower_derivative`).
 
 State ordering follows the paper: ``X = [x, v_x, y, v_y]`` for one follower and, for N
 followers, ``[x_1..x_N, v_x1..v_xN, y_1..y_N, v_y1..v_yN]`` so that the composite Jacobian has the
@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from confine_env.kernels import follower_derivative, kernel_args
-from confine_env.params import Physics
+from confine_env.core.kernels import follower_derivative, kernel_args
+from confine_env.core.params import Physics
 
 __all__ = [
     "averaged_field",

@@ -1,7 +1,7 @@
 """The planner's rollout cost: a function of the batched engine state, step by step.
 
 A planning leader (:class:`agents.planning.PlanningLeader`) rolls candidate futures forward in a
-:class:`~confine_env.engine.BatchEngine` and keeps the cheapest. The cost of one rollout lane is
+:class:`~confine_env.core.engine.BatchEngine` and keeps the cheapest. The cost of one rollout lane is
 
 ``failure * (1 + steps_left / horizon_steps)``, once, at the step where the Definition first
 fails in that lane (``engine.confined`` turns false, or the episode terminates), so that an early
@@ -11,7 +11,7 @@ failure costs more than a late one; plus, at every step while the lane is still 
 
 with ``d_i`` the follower-target distances: a pull towards keeping the followers away from the
 boundary even when no failure is in sight. The Definition itself is the engine's (computed once,
-by :mod:`confine_env.rewards`); this module only adds the margin term.
+by :mod:`confine_env.core.rewards`); this module only adds the margin term.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from confine_env.params import check_range
+from confine_env.core.params import check_range
 
 __all__ = ["PlanCost", "RolloutCost"]
 

@@ -7,10 +7,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from confine_env.engine import BatchEngine, action_space, check_action
-from confine_env.randomization import Randomization, draw_scenario, randomized_slots
-from confine_env.rendering import RenderingMixin
-from confine_env.scenarios import make_scenario
+from confine_env.core.engine import BatchEngine, action_space, check_action
+from confine_env.core.randomization import Randomization, draw_scenario, randomized_slots
+from confine_env.core.scenarios import make_scenario
+from confine_env.envs.rendering import RenderingMixin
 
 __all__ = ["ConfineEnv"]
 
@@ -50,7 +50,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
     (invariant to follower labels). ``observation_encoding="set"`` with ``max_followers=K``
     (default N) gives ``Box(low, high, (6 + 5K,), float32)``: each of K slots holds a follower's
     four entries and a presence flag (1, or 0 and all zeros for a padding slot), so one policy
-    serves every N up to K (:mod:`confine_env.observations`, and
+    serves every N up to K (:mod:`confine_env.core.observations`, and
     :class:`agents.set_features.FollowerSetExtractor` for a permutation-invariant SB3 policy).
 
     ## Rewards
@@ -85,7 +85,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
     | 3 | confinement_violated | ``terminate_on_violation`` and the Definition was violated |
     | 4 | leader_left_leash | ``terminate_on_leash`` and the leader is beyond ``leash_factor * R`` |
 
-    (``confine_env.engine.TERMINATION_REASONS[code]`` is the name.) Truncation: after
+    (``confine_env.core.engine.TERMINATION_REASONS[code]`` is the name.) Truncation: after
     ``ceil(horizon / dt)`` steps; ``horizon`` defaults to the scenario's T (the paper's final
     time). The env truncates itself because the step count depends on ``dt`` and the scenario.
 
@@ -99,18 +99,18 @@ class ConfineEnv(RenderingMixin, gym.Env):
     ## Arguments
     ``gym.make("confine_env/Confine-v0", scenario="case1", render_mode=None,
     observation_encoding="plain", max_followers=None, randomization=None, **overrides)``.
-    ``scenario`` is ``"case1"``, ``"case2"``, ``"pheeno"`` or a :class:`~confine_env.params.Scenario`.
+    ``scenario`` is ``"case1"``, ``"case2"``, ``"pheeno"`` or a :class:`~confine_env.core.params.Scenario`.
     ``overrides`` are any field of
-    :class:`~confine_env.params.Physics` (``A``, ``k``, ``alpha``, ``R``, consensus gains, ``graph``:
-    edges or ``"ring"``/``"complete"``), :class:`~confine_env.params.Scenario` (``n_followers``,
+    :class:`~confine_env.core.params.Physics` (``A``, ``k``, ``alpha``, ``R``, consensus gains, ``graph``:
+    edges or ``"ring"``/``"complete"``), :class:`~confine_env.core.params.Scenario` (``n_followers``,
     ``init_radius``, ``dt``, ``horizon``, ``leader_max_speed``, ``trajectory``, ...), its groups
-    :class:`~confine_env.params.RewardOptions` (``tracking_penalty``, ...),
-    :class:`~confine_env.params.Integrator` (``rtol``, ``atol``, ``max_substeps``) and
-    :class:`~confine_env.params.Robot` (``robot_heading_kp``, ...; with ``follower_model="unicycle"``).
-    Their defaults are the table in :mod:`confine_env.scenarios`. An unknown keyword raises
+    :class:`~confine_env.core.params.RewardOptions` (``tracking_penalty``, ...),
+    :class:`~confine_env.core.params.Integrator` (``rtol``, ``atol``, ``max_substeps``) and
+    :class:`~confine_env.core.params.Robot` (``robot_heading_kp``, ...; with ``follower_model="unicycle"``).
+    Their defaults are the table in :mod:`confine_env.core.scenarios`. An unknown keyword raises
     ``TypeError``; a value out of range raises ``ValueError`` naming the parameter and its range.
 
-    ``randomization=True`` (or a dict of :class:`~confine_env.randomization.Randomization`
+    ``randomization=True`` (or a dict of :class:`~confine_env.core.randomization.Randomization`
     fields) draws a new scenario at every reset from the env's generator: the target path, A, k,
     alpha, N and the initial ball (reproducible with ``reset(seed=...)``); it needs
     ``observation_encoding="set"``, with ``max_followers`` defaulting to the largest N drawn.

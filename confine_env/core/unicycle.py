@@ -1,7 +1,7 @@
 """The differential-drive (unicycle) follower of the paper's robot experiment (Pheeno).
 
 Modelling choices (the paper leaves them open; all are parameters of
-:class:`~confine_env.params.Scenario`, ``robot_*``):
+:class:`~confine_env.core.params.Scenario`, ``robot_*``):
 
 * **Sensing.** The robot receives the leader's position every ``robot_sensing_period`` (3 Hz in
   the paper) and holds it in between; its own pose is known continuously (a 30 FPS camera).
@@ -26,7 +26,7 @@ Modelling choices (the paper leaves them open; all are parameters of
 State per follower: ``(x, y, w_x, w_y, theta, I)``. The right-hand side is not smooth (deadband,
 clipping, sample-and-hold), so it is integrated with fixed-step RK4, ``robot_substeps`` steps per
 control interval; the leader sample is refreshed at substep starts. The repulsion is the one of
-:mod:`confine_env.kernels` (its ``inv_pow``), not a copy.
+:mod:`confine_env.core.kernels` (its ``inv_pow``), not a copy.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ import math
 import numba
 import numpy as np
 
-from confine_env.kernels import R2_FLOOR, KernelParams, inv_pow
+from confine_env.core.kernels import R2_FLOOR, KernelParams, inv_pow
 
 __all__ = ["ROBOT_STATE", "robot_args", "integrate_robots", "robot_velocity"]
 

@@ -47,7 +47,7 @@ class RewardParams(NamedTuple):
 
 
 def reward_params(scenario) -> RewardParams:
-    """:class:`RewardParams` of a :class:`~confine_env.params.Scenario`."""
+    """:class:`RewardParams` of a :class:`~confine_env.core.params.Scenario`."""
     r = scenario.reward
     return RewardParams(float(scenario.physics.R), float(r.outside_penalty), float(r.keepout_penalty),
                         float(r.escape_factor), float(r.tracking_penalty), float(r.leash_factor),

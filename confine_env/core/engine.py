@@ -3,9 +3,9 @@
 This is the one engine surface of the project. The single env is ``BatchEngine(num_envs=1)``,
 the vector env uses ``num_envs=B``, the multi-leader env is one lane with M leaders, and the
 analysis tools drive the engine directly. Each env only adapts what the engine returns to its
-API: the observations (:mod:`confine_env.observations`), the batched ``info`` arrays
+API: the observations (:mod:`confine_env.core.observations`), the batched ``info`` arrays
 (:meth:`BatchEngine.infos`), the action box (:func:`action_space`) and the reward
-(:mod:`confine_env.rewards`). The physics is in :mod:`confine_env.kernels`.
+(:mod:`confine_env.core.rewards`). The physics is in :mod:`confine_env.core.kernels`.
 
 ``info["termination_reason"]`` is an integer code, the index into :data:`TERMINATION_REASONS`:
 
@@ -29,9 +29,9 @@ import numba
 import numpy as np
 from gymnasium import spaces
 
-from confine_env import kernels, rewards
-from confine_env.keepout_filter import filter_keepout
-from confine_env.observations import (
+from confine_env.core import kernels, rewards
+from confine_env.core.keepout_filter import filter_keepout
+from confine_env.core.observations import (
     ObservationScales,
     encode_agents_into,
     encode_state_into,
@@ -40,8 +40,8 @@ from confine_env.observations import (
     observation_space,
     state_size,
 )
-from confine_env.params import Scenario, as_finite, check_range
-from confine_env.trajectories import NO_SERIES, Series, eval_series
+from confine_env.core.params import Scenario, as_finite, check_range
+from confine_env.core.trajectories import NO_SERIES, Series, eval_series
 
 __all__ = ["BatchEngine", "StepResult", "TERMINATION_REASONS", "INFO_KEYS", "action_space", "check_action",
            "reason_name", "sample_followers"]
@@ -165,7 +165,7 @@ class BatchEngine:
         self.leader_cost = np.zeros((m, b))
         self.robot = None
         if scenario.robot is not None:
-            from confine_env import unicycle
+            from confine_env.core import unicycle
 
             self._robot_args = unicycle.robot_args(scenario, self.kernel_args)
             self.robot = np.zeros((unicycle.ROBOT_STATE, n, b))
@@ -174,7 +174,7 @@ class BatchEngine:
         self._entry_points = {}  # call site -> compiled code for this engine's argument types (_compiled)
         self._base_actions = np.zeros((0, m, 2))
         if scenario.residual is not None:
-            from confine_env.open_loop import open_loop_actions
+            from confine_env.core.open_loop_path import open_loop_actions
 
             # the phased open-loop leaders (leader j at phase phi + 2 pi j / M): (steps, M, 2)
             phases = scenario.leader_start_phase + 2.0 * math.pi * np.arange(m) / m
@@ -266,7 +266,7 @@ class BatchEngine:
         self.fol[:, :, lanes] = followers.transpose(2, 1, 0)
         self.leader[:, :, lanes] = leaders.transpose(2, 1, 0)
         if self.robot is not None:  # heading away from the leader, PI integrator empty
-            from confine_env.unicycle import robot_velocity
+            from confine_env.core.unicycle import robot_velocity
 
             away = followers[:, :, 0:2] - leaders[:, 0:1, :]
             self.robot[0:4, :, lanes] = followers.transpose(2, 1, 0)
@@ -357,7 +357,7 @@ class BatchEngine:
 
     def _integrate_robots(self, vel: np.ndarray) -> np.ndarray:
         """The unicycle's own integrator (the rest of the step is shared); returns the lane status."""
-        from confine_env.unicycle import integrate_robots, robot_velocity
+        from confine_env.core.unicycle import integrate_robots, robot_velocity
 
         status = np.zeros(self.num_envs, dtype=np.int8)
         before = (self.robot.copy(), self.robot_held.copy(), self.robot_next_sample.copy())
@@ -385,7 +385,7 @@ class BatchEngine:
         return out
 
     def state(self) -> np.ndarray:
-        """The global state of each lane, ``(B, S)`` float32 (see :mod:`confine_env.observations`)."""
+        """The global state of each lane, ``(B, S)`` float32 (see :mod:`confine_env.core.observations`)."""
         out = np.empty((self.num_envs, self.state_size), dtype=np.float32)
         encode_state_into(self.fol, self.leader, self.leader_vel, self.target_pos, self.target_vel,
                           self._config.scales, out)

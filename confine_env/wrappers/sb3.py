@@ -2,14 +2,14 @@
 
 SB3 does not accept Gymnasium ``VectorEnv``s, and ``DummyVecEnv``/``SubprocVecEnv`` step one
 Python env at a time. This adapter steps all B episodes in one engine call
-(:class:`~confine_env.episodes.EpisodeBatch`, SAME_STEP autoreset) and speaks SB3's protocol:
+(:class:`~confine_env.core.episodes.EpisodeBatch`, SAME_STEP autoreset) and speaks SB3's protocol:
 autoreset in the same step, ``infos[i]["terminal_observation"]`` and
 ``infos[i]["TimeLimit.truncated"]`` for episodes that end (so PPO bootstraps truncated episodes),
 ``seed()`` applied at the next ``reset()``, and ``get_attr``/``set_attr``/``env_method`` on the
 episode batch (the same object for every index).
 
 With ``n_leaders=M`` the rows are the ``B x M`` agents, row ``b * M + j`` being leader j of
-episode b: its own observation (the multi-leader env's, :mod:`confine_env.observations`), the
+episode b: its own observation (the multi-leader env's, :mod:`confine_env.core.observations`), the
 episode's team reward and the episode's end. One SB3 policy trained on it is a policy shared by
 all leaders (parameter sharing, as in independent PPO with shared weights), with no per-episode
 Python loop. With M = 1 the rows are the episodes of the single-leader env.
@@ -23,11 +23,16 @@ from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from confine_env.engine import action_space, check_action, reason_name
-from confine_env.episodes import EpisodeBatch
-from confine_env.scenarios import make_scenario
+try:
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+except ImportError as error:  # the module's one framework: say which extra brings it
+    raise ModuleNotFoundError(f'{__name__} needs stable-baselines3: pip install "confine-env[train]" ({error})',
+                              name="stable_baselines3") from error
+
+from confine_env.core.engine import action_space, check_action, reason_name
+from confine_env.core.episodes import EpisodeBatch
+from confine_env.core.scenarios import make_scenario
 
 __all__ = ["ConfineSB3VecEnv", "ConcatSB3VecEnv", "RandomizedSB3VecEnv", "make_sb3_vec_env"]
 
@@ -205,7 +210,7 @@ def _even_split(total: int, parts: int) -> list[int]:
 
 class RandomizedSB3VecEnv(ConcatSB3VecEnv):
     """Domain randomisation for training: ``groups`` groups of lanes, each playing a scenario drawn
-    with :func:`confine_env.randomization.draw_scenario` (its own N, physics, target path and
+    with :func:`confine_env.core.randomization.draw_scenario` (its own N, physics, target path and
     initial ball). Every ``redraw_every`` steps every group gets a new scenario: the episodes then
     running end as truncated (SB3 bootstraps them), and the lanes restart in the new scenarios.
 
@@ -218,8 +223,8 @@ class RandomizedSB3VecEnv(ConcatSB3VecEnv):
     def __init__(self, num_envs: int = 16, groups: int = 8, redraw_every: int = 1500, randomization=None,
                  scenario="case1", max_followers: int | None = None, observation_encoding: str = "set",
                  **overrides: Any):
-        from confine_env.params import check_range
-        from confine_env.randomization import Randomization, randomized_slots
+        from confine_env.core.params import check_range
+        from confine_env.core.randomization import Randomization, randomized_slots
 
         check_range("groups", groups, 1, num_envs, integer=True)
         check_range("redraw_every", redraw_every, 1, None, integer=True)
@@ -232,7 +237,7 @@ class RandomizedSB3VecEnv(ConcatSB3VecEnv):
         super().__init__(self._draw_parts())
 
     def _draw_parts(self) -> list[ConfineSB3VecEnv]:
-        from confine_env.randomization import draw_scenario
+        from confine_env.core.randomization import draw_scenario
 
         parts = []
         for size in self._sizes:
@@ -276,7 +281,7 @@ def make_sb3_vec_env(num_envs: int = 1, n_followers: int | list[int] | None = No
     difficulties, for training), and likewise with a list ``horizon=[2.0, 30.0]`` (short episodes
     beside full ones: more starts per step of training, bootstrapped at their truncation); with
     ``randomization=`` (``True`` or a dict of
-    :class:`~confine_env.randomization.Randomization` fields), a :class:`RandomizedSB3VecEnv`
+    :class:`~confine_env.core.randomization.Randomization` fields), a :class:`RandomizedSB3VecEnv`
     (``randomization_groups``, at most ``num_envs``, and ``redraw_every`` are its ``groups`` and
     ``redraw_every``)."""
     if kwargs.get("randomization") not in (None, False):

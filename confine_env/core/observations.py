@@ -87,7 +87,7 @@ class ObservationScales(NamedTuple):
 
 def check_encoding(encoding: str, n_followers: int, max_followers: int | None) -> int:
     """The set encoding's slot count (0 for the other encodings); ``ValueError`` for a bad pair."""
-    from confine_env.params import check_range
+    from confine_env.core.params import check_range
 
     if encoding not in ENCODINGS:
         raise ValueError(f"observation_encoding must be one of {ENCODINGS}, got {encoding!r}")

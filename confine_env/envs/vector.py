@@ -1,7 +1,7 @@
 """``ConfineVectorEnv``: B episodes stepped natively in one engine call (no subprocesses, no copies).
 
 ``gym.make_vec("confine_env/Confine-v0", num_envs=4096, vectorization_mode="vector_entry_point")``
-returns it. It runs the same :class:`~confine_env.engine.BatchEngine` as the single env, so
+returns it. It runs the same :class:`~confine_env.core.engine.BatchEngine` as the single env, so
 episode i, seeded with ``seed + i``, is bit-identical to ``ConfineEnv`` reset with that seed and
 given the same actions, across autoresets.
 
@@ -17,7 +17,7 @@ Autoreset follows Gymnasium 1.x (``metadata["autoreset_mode"]``):
 ``infos`` holds the same keys and dtypes on every step and after every reset (each key ``k``
 with a mask ``_k``): ``t``, ``followers`` (B, N, 4), ``leader``, ``leader_velocity``, ``target``
 (B, 2), ``confined``, ``cost``, ``leader_distance``, ``termination_reason`` (int codes, see
-:data:`confine_env.engine.TERMINATION_REASONS`) and ``substeps``.
+:data:`confine_env.core.engine.TERMINATION_REASONS`) and ``substeps``.
 """
 
 from __future__ import annotations
@@ -28,15 +28,15 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from confine_env.engine import action_space, check_action
-from confine_env.episodes import EpisodeBatch, as_autoreset_mode
-from confine_env.scenarios import make_scenario
+from confine_env.core.engine import action_space, check_action
+from confine_env.core.episodes import EpisodeBatch, as_autoreset_mode
+from confine_env.core.scenarios import make_scenario
 
 __all__ = ["ConfineVectorEnv"]
 
 
 class ConfineVectorEnv(VectorEnv):
-    """Native vector version of :class:`~confine_env.env.ConfineEnv` (same arguments, plus
+    """Native vector version of :class:`~confine_env.envs.single.ConfineEnv` (same arguments, plus
     ``num_envs``, ``autoreset_mode`` and ``num_threads``: integrate the batch on this many threads,
     opt-in, bit-identical to one thread). See the module docstring."""
 
@@ -50,13 +50,13 @@ class ConfineVectorEnv(VectorEnv):
         if "randomization" in overrides:
             raise ValueError("randomization: the vector env steps all lanes through one scenario; randomised "
                              "episodes are ConfineEnv(randomization=...) or, for SB3 training, "
-                             "confine_env.sb3_vec_env.RandomizedSB3VecEnv")
+                             "confine_env.wrappers.sb3.RandomizedSB3VecEnv")
         mode = as_autoreset_mode(autoreset_mode)
         self.scenario = make_scenario(scenario, caller="ConfineVectorEnv.__init__", **overrides)
         if self.scenario.n_leaders != 1:
             raise ValueError(f"n_leaders must be 1 for the vector env, got {self.scenario.n_leaders}; several "
                              "leaders are the PettingZoo env confine_env.multi_leader_v1 (or, batched for "
-                             "training, confine_env.sb3_vec_env.ConfineSB3VecEnv(n_leaders=M))")
+                             "training, confine_env.wrappers.sb3.ConfineSB3VecEnv(n_leaders=M))")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.autoreset_mode = mode
         self.episodes = EpisodeBatch(self.scenario, num_envs, observation_encoding, num_threads, mode, max_followers)

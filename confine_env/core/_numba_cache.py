@@ -31,7 +31,7 @@ import numba
 
 __all__ = ["PACKAGE_DIR", "CACHE_DIR", "compiled_sources", "source_hash", "cache_dir", "prune", "configure"]
 
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parents[1]  # confine_env/, above core/
 _PREFIX = "confine_env-"
 _OURS = re.compile(re.escape(_PREFIX) + r"[0-9a-f]{16}")
 _USES_NUMBA = re.compile(rb"^\s*(import numba|from numba)", re.MULTILINE)

@@ -19,11 +19,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from confine_env.engine import BatchEngine
-from confine_env.params import Scenario
+from confine_env.analysis.stats import wilson_interval
+from confine_env.core.engine import BatchEngine
+from confine_env.core.params import Scenario
+from confine_env.core.policy import leader_actions, observation_options
 
-__all__ = ["RoaResult", "wilson_interval", "leader_actions", "observation_options", "confinement_probability",
-           "sweep", "r50", "plot_sweep"]
+__all__ = ["RoaResult", "confinement_probability", "sweep", "r50"]
 
 
 @dataclass(frozen=True)
@@ -37,48 +38,6 @@ class RoaResult:
 
     def to_json(self) -> str:
         return json.dumps(asdict(self))
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """Wilson score interval for a binomial proportion (95% by default)."""
-    if n == 0:
-        return 0.0, 1.0
-    p = successes / n
-    denom = 1.0 + z * z / n
-    center = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    # the interval holds p exactly; rounding alone can put an end a last bit past it (10 of 10 gave
-    # an upper end of 1 - 1e-16, 0 of 200 a lower end of 2e-18)
-    return min(p, max(0.0, center - half)), max(p, min(1.0, center + half))
-
-
-def leader_actions(policy, obs: np.ndarray, state, episode_start: np.ndarray, engine: BatchEngine | None = None,
-                   active: np.ndarray | None = None) -> tuple[np.ndarray, object]:
-    """Every leader's action ``(B, M, 2)`` from the agents' observations ``obs (B, M, D)``.
-
-    A policy with ``acts_for_all_leaders = True`` (the phased open-loop leaders, a planner) sees
-    leader 0's observation of each lane and returns all M actions; any other policy (an SB3 model,
-    a shared policy) acts for each leader on its own observation, one row per (lane, leader). A
-    policy that plans in the simulator (it has ``bind``) is first bound to ``engine``, the engine
-    whose state ``obs`` is, with ``active`` the lanes whose episodes still count.
-    """
-    b, m = obs.shape[0], obs.shape[1]
-    if engine is not None and hasattr(policy, "bind"):
-        policy.bind(engine, active)
-    if m == 1 or getattr(policy, "acts_for_all_leaders", False):
-        action, state = policy.predict(obs[:, 0], state=state, episode_start=episode_start, deterministic=True)
-    else:
-        action, state = policy.predict(obs.reshape(b * m, -1), state=state,
-                                       episode_start=np.repeat(episode_start, m), deterministic=True)
-    return np.asarray(action, dtype=np.float64).reshape(b, m, 2), state
-
-
-def observation_options(policy) -> dict:
-    """The engine keywords of the observation ``policy`` reads (``encoding``, ``max_followers``),
-    from its ``observation_options`` attribute (:class:`agents.sb3.SB3Policy` sets it from the
-    model's config); the default observation for a policy without one."""
-    options = getattr(policy, "observation_options", None) or {}
-    return {"encoding": options.get("observation_encoding", "plain"), "max_followers": options.get("max_followers")}
 
 
 def confinement_probability(scenario: Scenario, policy, radius: float, samples: int = 1000, seed: int = 0,
@@ -194,28 +153,3 @@ def sweep(scenario: Scenario, policy, radii: Sequence[float], samples: int = 100
     if bar is not None:
         bar.close()
     return out
-
-
-def plot_sweep(results: Sequence[RoaResult], path: str, title: str = "", r50_value: float | None = None) -> None:
-    """Success fraction against radius with Wilson 95% intervals."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    r = [x.radius for x in results]
-    f = [x.fraction for x in results]
-    err = [[x.fraction - x.ci_low for x in results], [x.ci_high - x.fraction for x in results]]
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.errorbar(r, f, yerr=err, marker="o", capsize=3)
-    ax.axhline(0.5, color="gray", lw=0.8, ls=":")
-    if r50_value is not None:
-        ax.axvline(r50_value, color="C3", lw=1, ls="--", label=f"r50 = {r50_value:.3f}")
-        ax.legend()
-    ax.set_xlabel("initial-state ball radius r")
-    ax.set_ylabel("P(R-confined over horizon)")
-    ax.set_ylim(-0.02, 1.02)
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)

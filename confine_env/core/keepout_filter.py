@@ -1,7 +1,7 @@
 """A keep-out safety filter on the leaders' velocities (the scenario option ``keepout_filter``).
 
 The Definition asks every leader to stay at least R from the target. The env measures that on
-the chords of a step (:mod:`confine_env.rewards`): relative to the target, leader j moves from
+the chords of a step (:mod:`confine_env.core.rewards`): relative to the target, leader j moves from
 ``p = x_j - gamma`` along ``w = u dt - Delta``, with ``Delta`` the target's displacement over the
 step, and its closest approach is ``min_s |p + s w|``, ``s in [0, 1]``.
 
@@ -35,7 +35,7 @@ import math
 import numba
 import numpy as np
 
-from confine_env.rewards import closest_approach
+from confine_env.core.rewards import closest_approach
 
 __all__ = ["filter_keepout"]
 

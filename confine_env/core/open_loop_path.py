@@ -5,7 +5,7 @@ erratum 2 fixed), ``d = +1`` counter-clockwise as in eq:MainContr, ``d = -1`` cl
 eq:RedSys (docs: notes on the paper, erratum 1). Holding each velocity for ``dt``, the secant
 ``(p_l(t_{k+1}) - p_l(t_k)) / dt`` puts the leader exactly on this path at every control
 instant. Between instants it moves on the chord, which dips ``rho (1 - cos(omega dt / 2))``
-inside the circle; the default ``rho = R / cos(omega dt / 2)`` (:func:`confine_env.params.orbit_radius`) keeps
+inside the circle; the default ``rho = R / cos(omega dt / 2)`` (:func:`confine_env.core.params.orbit_radius`) keeps
 the whole chord at least R from the target, as the Definition demands.
 
 Used by :class:`agents.OpenLoopLeader` (the baseline policy) and by the env's residual mode.
@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from confine_env.params import Scenario, orbit_radius
+from confine_env.core.params import Scenario, orbit_radius
 
 __all__ = ["open_loop_path", "open_loop_actions"]
 

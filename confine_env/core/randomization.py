@@ -6,9 +6,9 @@ lines, C2 splines through random waypoints) at a drawn speed, the physics (A, k,
 drawn), the follower count and the initial ball. The same generator state gives the same
 scenario, so an env seeded with ``reset(seed=s)`` replays its randomised episodes exactly.
 
-The single env takes ``randomization=`` (:class:`~confine_env.env.ConfineEnv`: a new scenario at
+The single env takes ``randomization=`` (:class:`~confine_env.envs.single.ConfineEnv`: a new scenario at
 every reset, drawn from ``self.np_random``), and training runs use
-:class:`~confine_env.sb3_vec_env.RandomizedSB3VecEnv` (groups of lanes, each group a drawn
+:class:`~confine_env.wrappers.sb3.RandomizedSB3VecEnv` (groups of lanes, each group a drawn
 scenario, redrawn at a fixed period).
 """
 
@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from confine_env.params import Scenario, check_range
-from confine_env.trajectories import Circle, Line, Waypoints
+from confine_env.core.params import Scenario, check_range
+from confine_env.core.trajectories import Circle, Line, Waypoints
 
 __all__ = ["Randomization", "draw_scenario", "randomized_slots", "TARGET_FAMILIES", "RANDOMIZED_KEYWORDS"]
 

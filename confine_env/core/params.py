@@ -3,8 +3,8 @@
 A :class:`Scenario` groups them by meaning: :class:`Physics` (eq:MainSys and the Remark), the
 timing and the leader, :class:`RewardOptions` (reward and episode end), :class:`Integrator`
 (error control) and :class:`Robot` (the experiment's robot, or ``None`` for the point mass).
-Every field is also a flat keyword of ``gym.make`` and :func:`confine_env.scenarios.make_scenario`.
-The table of defaults for each named preset lives in :mod:`confine_env.scenarios` (and is copied
+Every field is also a flat keyword of ``gym.make`` and :func:`confine_env.core.scenarios.make_scenario`.
+The table of defaults for each named preset lives in :mod:`confine_env.core.scenarios` (and is copied
 into the docs); ``tests/test_params.py`` keeps both tables equal to these dataclasses.
 """
 
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from confine_env.trajectories import Circle, Trajectory
+from confine_env.core.trajectories import Circle, Trajectory
 
 __all__ = ["Physics", "Integrator", "RewardOptions", "Robot", "Scenario", "GRAPH_NAMES", "check_range", "as_finite",
            "named_graph", "orbit_radius"]
@@ -163,7 +163,7 @@ def orbit_radius(R: float, omega: float, dt: float) -> float:
 
 @dataclass(frozen=True)
 class Integrator:
-    """Error control of the follower integrator (Dormand-Prince 5(4), :mod:`confine_env.kernels`).
+    """Error control of the follower integrator (Dormand-Prince 5(4), :mod:`confine_env.core.kernels`).
 
     Attributes:
         rtol: relative error tolerance per integrator substep [-].
@@ -185,7 +185,7 @@ class Integrator:
 
 @dataclass(frozen=True)
 class RewardOptions:
-    """Reward weights and episode-end rules (:mod:`confine_env.rewards`).
+    """Reward weights and episode-end rules (:mod:`confine_env.core.rewards`).
 
     Attributes:
         escape_factor: a follower farther than ``escape_factor * R`` from the target ends the
@@ -251,7 +251,7 @@ ROBOT_HEADING_REFERENCES = ("away_from_leader", "desired_velocity")
 
 @dataclass(frozen=True)
 class Robot:
-    """The experiment's differential-drive robot as the follower model (:mod:`confine_env.unicycle`).
+    """The experiment's differential-drive robot as the follower model (:mod:`confine_env.core.unicycle`).
 
     Each field is also a flat keyword with the prefix ``robot_`` (``robot_heading_kp=4.0``).
 
@@ -319,7 +319,7 @@ class Scenario:
         keepout_filter: ``None`` (off) or a margin ``m > 0`` [-]: a safety filter that cuts the
             inward part of each leader's velocity relative to the target (pushing it outward
             where the speed bound binds) just enough that its closest approach in the step stays
-            ``>= min((1 + m) R, its distance now)`` (:mod:`confine_env.keepout_filter`); part of
+            ``>= min((1 + m) R, its distance now)`` (:mod:`confine_env.core.keepout_filter`); part of
             the leader's controller, applied after residual mode and the speed bound, and
             clipped to the bound again.
         n_leaders: number of leaders ``M``; every follower feels the sum of their repulsions. The
@@ -357,7 +357,7 @@ class Scenario:
                 raise ValueError(f"{name} must be a {cls.__module__}.{cls.__name__}, "
                                  f"got {type(getattr(self, name)).__name__}")
         if self.robot is not None and not isinstance(self.robot, Robot):
-            raise ValueError(f"robot must be None or a confine_env.params.Robot, got {type(self.robot).__name__}")
+            raise ValueError(f"robot must be None or a confine_env.core.params.Robot, got {type(self.robot).__name__}")
         check_range("T", self.T, 0.0, None, low_open=True)
         check_range("omega", self.omega, 0.0, None)
         check_range("dt", self.dt, 0.0, 10.0 * self.T, low_open=True)

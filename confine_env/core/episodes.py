@@ -24,9 +24,9 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 
-from confine_env.engine import BatchEngine
-from confine_env.params import Scenario
-from confine_env.seeding import seeded_generators
+from confine_env.core.engine import BatchEngine
+from confine_env.core.params import Scenario
+from confine_env.core.seeding import seeded_generators
 
 __all__ = ["AUTORESET_MODES", "BatchStep", "EpisodeBatch", "as_autoreset_mode", "lane_seeds"]
 
