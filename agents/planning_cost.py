@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -64,8 +65,8 @@ class RolloutCost:
                  terminated: np.ndarray) -> None:
         """Account for the state after rollout step ``step`` (0-based)."""
         w = self.weights
-        _add_step(fol, target_pos, confined, terminated, self.R, w.failure, w.margin, w.margin_radius,
-                  step, self.horizon_steps, self.total, self.alive, self.max_excess)
+        constants = _CostConstants(self.R, w.failure, w.margin, w.margin_radius, self.horizon_steps)
+        _add_step(fol, target_pos, confined, terminated, step, constants, (self.total, self.alive, self.max_excess))
 
     @property
     def untroubled(self) -> np.ndarray:
@@ -73,9 +74,19 @@ class RolloutCost:
         return self.alive & (self.max_excess <= 0.0)
 
 
+class _CostConstants(NamedTuple):
+    R: float
+    failure: float
+    margin: float
+    margin_radius: float
+    horizon_steps: int
+
+
 @numba.njit(cache=True, nogil=True)
-def _add_step(fol, target_pos, confined, terminated, R, failure, margin, margin_radius, step, horizon_steps,
-              total, alive, max_excess):
+def _add_step(fol, target_pos, confined, terminated, step, constants, running):
+    """Add rollout step ``step``'s cost to ``running``, the arrays ``(total, alive, max_excess)``."""
+    R, failure, margin, margin_radius, horizon_steps = constants
+    total, alive, max_excess = running
     n = fol.shape[1]
     for b in range(fol.shape[2]):
         if not alive[b]:

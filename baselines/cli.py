@@ -30,7 +30,7 @@ def _cmd_roa(args: argparse.Namespace) -> int:
     from agents.loading import load_policy, policy_env_kwargs
     from agents.spec import parse_policy_spec
     from confine_env.analysis.plots import plot_sweep
-    from confine_env.analysis.roa import r50, sweep
+    from confine_env.analysis.roa import Execution, r50, sweep
     from confine_env.core.scenarios import make_scenario
 
     spec = parse_policy_spec(args.policy).with_defaults(direction=args.direction, omega=args.omega)
@@ -56,14 +56,15 @@ def _cmd_roa(args: argparse.Namespace) -> int:
     policy = load_policy(spec, scenario, planner)  # checks the spec and options before any task starts
     radii = args.radius or [0.125]
     if args.ray:
-        from baselines.ray_sweep import distributed_roa
+        from baselines.ray_sweep import RoaPlay, distributed_roa
 
-        results = distributed_roa(args.scenario, overrides, args.policy, radii, args.samples, args.seed, args.ray,
-                                  planner, args.ray_address, progress=not args.no_progress,
-                                  defaults={"direction": args.direction, "omega": args.omega})
+        play = RoaPlay(args.scenario, overrides, args.policy, planner,
+                       defaults={"direction": args.direction, "omega": args.omega})
+        results = distributed_roa(play, radii, args.samples, args.seed, args.ray, args.ray_address,
+                                  progress=not args.no_progress)
     else:
-        results = sweep(scenario, policy, radii, samples=args.samples, seed=args.seed, progress=not args.no_progress,
-                        num_threads=args.threads)
+        results = sweep(scenario, policy, radii, samples=args.samples, seed=args.seed,
+                        execution=Execution(num_threads=args.threads), progress=not args.no_progress)
     r_half = r50(radii, [r.fraction for r in results]) if len(radii) > 1 else None
     for res in results:
         row = {"radius": res.radius, "samples": res.samples, "fraction": res.fraction,

@@ -35,6 +35,7 @@ import json  # noqa: E402
 import shutil  # noqa: E402
 import time  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
+from typing import NamedTuple  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -119,24 +120,34 @@ def run_group(job: GroupJob) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return collect(job.scenario, teacher, student, job.lanes, job.radius, np.random.default_rng(key), job.use_teacher)
 
 
-def fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, epochs: int, lr: float, batch: int,
-        seed: int, threads: int = 1) -> float:
-    """Regress the policy's mean action on ``labels``, sample ``i`` weighted by ``weights[i]``, on
-    ``threads`` torch threads; returns the last epoch's weighted mean loss."""
+class FitOptions(NamedTuple):
+    """The regression's settings: Adam at learning rate ``lr`` over ``epochs`` passes in minibatches
+    of ``batch`` samples, shuffled from ``seed``, on ``threads`` torch threads."""
+
+    epochs: int = 20
+    lr: float = 3e-4
+    batch: int = 4096
+    seed: int = 0
+    threads: int = 1
+
+
+def fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, options: FitOptions) -> float:
+    """Regress the policy's mean action on ``labels``, sample ``i`` weighted by ``weights[i]``;
+    returns the last epoch's weighted mean loss."""
     import torch
 
     saved = torch.get_num_threads()
-    torch.set_num_threads(threads)
+    torch.set_num_threads(options.threads)
     try:
-        return _fit(model, states, labels, weights, epochs, lr, batch, seed)
+        return _fit(model, states, labels, weights, options)
     finally:
         torch.set_num_threads(saved)
 
 
-def _fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, epochs: int, lr: float, batch: int,
-         seed: int) -> float:
+def _fit(model, states: np.ndarray, labels: np.ndarray, weights: np.ndarray, options: FitOptions) -> float:
     import torch
 
+    epochs, lr, batch, seed = options.epochs, options.lr, options.batch, options.seed
     torch.manual_seed(seed)
     policy = model.policy
     # the actor only; the mean comes from the policy's own distribution, so a policy that transforms
@@ -216,12 +227,12 @@ def main(argv: list[str] | None = None) -> int:
     log_path = os.path.join(args.out, "log.jsonl")
     log = [json.loads(line) for line in open(log_path)] if os.path.exists(log_path) else []
     model = PPO.load(args.student if not log else os.path.join(args.out, f"student_{len(log) - 1}.zip"), device="cpu")
-    data = [np.load(os.path.join(args.out, f"data_{i}.npz")) for i in range(len(log))]
-    states, labels, corrected = [d["states"] for d in data], [d["labels"] for d in data], [d["corrected"] for d in data]
-    begin = time.time() - (log[-1]["elapsed_s"] if log else 0.0)
+    saved = [np.load(os.path.join(args.out, f"data_{i}.npz")) for i in range(len(log))]
+    data = _Data([d["states"] for d in saved], [d["labels"] for d in saved], [d["corrected"] for d in saved])
+    run = _RunLog(log, log_path, begin=time.time() - (log[-1]["elapsed_s"] if log else 0.0))
     pool = _Pool(args.workers)
     try:
-        _iterate(args, model, scenario, full, options, log, log_path, states, labels, corrected, begin, pool)
+        _iterate(args, model, (scenario, full), options, data, run, pool)
     finally:
         pool.close()
     # over a longer --out log, the first --iterations only: what a run of that length would select
@@ -233,8 +244,31 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _iterate(args, model, scenario, full, options, log, log_path, states, labels, corrected, begin, pool) -> None:
-    """The iterations after the last finished one: collect, fit, save, score, log."""
+@dataclass
+class _Data:
+    """The collected samples, one array per iteration."""
+
+    states: list
+    labels: list
+    corrected: list
+
+
+@dataclass
+class _RunLog:
+    """The finished iterations' rows, the log file they are appended to, and the run's start time
+    (earlier sessions of a resumed run included)."""
+
+    rows: list
+    path: str
+    begin: float
+
+
+def _iterate(args, model, scenarios, options, data: _Data, run: _RunLog, pool) -> None:
+    """The iterations after the last finished one: collect (on ``scenarios[0]``, the collection
+    horizon), fit, save, score (on ``scenarios[1]``, the full task), log."""
+    scenario, full = scenarios
+    states, labels, corrected = data.states, data.labels, data.corrected
+    log, log_path, begin = run.rows, run.path, run.begin
     for it in range(len(log), args.iterations):
         t0 = time.time()
         current = args.student if it == 0 else os.path.join(args.out, f"student_{it - 1}.zip")
@@ -250,8 +284,8 @@ def _iterate(args, model, scenario, full, options, log, log_path, states, labels
         t1 = time.time()
         recent = slice(-args.window if args.window else None, None)
         weights = 1.0 + args.correction_weight * np.concatenate(corrected[recent])
-        loss = fit(model, np.concatenate(states[recent]), np.concatenate(labels[recent]), weights, args.epochs,
-                   args.lr, args.batch, args.seed + it, args.fit_threads)
+        loss = fit(model, np.concatenate(states[recent]), np.concatenate(labels[recent]), weights,
+                   FitOptions(args.epochs, args.lr, args.batch, args.seed + it, args.fit_threads))
         path = os.path.join(args.out, f"student_{it}.zip")
         model.save(path)
         t2 = time.time()

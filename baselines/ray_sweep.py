@@ -18,6 +18,7 @@ import csv
 import itertools
 import os
 import sys
+from dataclasses import dataclass, field
 
 FIELDS = ["scenario", "direction", "omega", "alpha", "n_leaders", "radius", "samples", "successes", "fraction",
           "ci_low", "ci_high"]
@@ -40,24 +41,35 @@ def roa_chunk(params: dict) -> dict:
     """Draws ``offset .. offset + samples - 1`` of one radius under a policy spec (a Ray task, or direct)."""
     from agents.loading import load_policy
     from agents.spec import parse_policy_spec
-    from confine_env.analysis.roa import confinement_probability
+    from confine_env.analysis.roa import Execution, confinement_probability
     from confine_env.core.scenarios import make_scenario
 
     sc = make_scenario(params["scenario"], **params["overrides"])
     spec = parse_policy_spec(params["policy"]).with_defaults(**params.get("defaults", {}))
     policy = load_policy(spec, sc, params.get("planner"))
     res = confinement_probability(sc, policy, params["radius"], params["samples"], params["seed"],
-                                  draw_offset=params["offset"])
+                                  Execution(draw_offset=params["offset"]))
     return {"radius": params["radius"], "samples": res.samples, "successes": res.successes}
 
 
-def distributed_roa(scenario: str, overrides: dict, policy: str, radii: list[float], samples: int, seed: int,
-                    chunks: int, planner: dict | None = None, address: str | None = None, progress: bool = True,
-                    defaults: dict | None = None):
+@dataclass(frozen=True)
+class RoaPlay:
+    """What every task of a distributed ROA estimate plays: the scenario preset with its
+    overrides, and the policy spec with its planner options and the defaults that fill what the
+    spec leaves open (``PolicySpec.with_defaults``)."""
+
+    scenario: str
+    overrides: dict
+    policy: str
+    planner: dict | None = None
+    defaults: dict = field(default_factory=dict)
+
+
+def distributed_roa(play: RoaPlay, radii: list[float], samples: int, seed: int, chunks: int,
+                    address: str | None = None, progress: bool = True):
     """``confine roa --ray CHUNKS``: each radius's draws split into ``chunks`` Ray tasks (the same
     draws as one process: :func:`confine_env.analysis.roa.confinement_probability`'s ``draw_offset``), for
-    planning leaders, whose episodes are slow and independent. ``defaults`` fills what the spec
-    leaves open (``PolicySpec.with_defaults``). Returns one ``RoaResult`` per radius."""
+    planning leaders, whose episodes are slow and independent. Returns one ``RoaResult`` per radius."""
     import ray
 
     from confine_env.analysis.roa import RoaResult
@@ -67,8 +79,9 @@ def distributed_roa(scenario: str, overrides: dict, policy: str, radii: list[flo
              include_dashboard=False, log_to_driver=False)
     task = ray.remote(num_cpus=1)(roa_chunk)
     bounds = [round(samples * c / chunks) for c in range(chunks + 1)]
-    pending = [task.remote({"scenario": scenario, "overrides": overrides, "policy": policy, "planner": planner,
-                            "defaults": defaults or {}, "radius": r, "seed": seed, "offset": lo, "samples": hi - lo})
+    pending = [task.remote({"scenario": play.scenario, "overrides": play.overrides, "policy": play.policy,
+                            "planner": play.planner, "defaults": play.defaults, "radius": r, "seed": seed,
+                            "offset": lo, "samples": hi - lo})
                for r in radii for lo, hi in zip(bounds, bounds[1:]) if hi > lo]
     bar = None
     if progress:

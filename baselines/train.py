@@ -25,6 +25,7 @@ import shlex
 import signal
 import sys
 import zipfile
+from dataclasses import dataclass, field
 from typing import Any
 
 import yaml
@@ -162,45 +163,115 @@ def _last_checkpoint(run_dir: str) -> tuple[str, int] | None:
     return None
 
 
-def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs: int | None = None,
-          run_dir: str | None = None, env_kwargs: dict | None = None, resume: str | None = None,
-          eval_episodes: int = 16, checkpoint_every: int = 200_000, progress: bool = True,
-          command: str | None = None, hyperparams: dict | None = None, recipe: str | None = None,
-          init_from: str | None = None) -> str:
-    """Train and return the run folder. See the module docstring."""
-    import torch
+@dataclass(frozen=True)
+class RunRequest:
+    """A new training run: the entry of ``hyperparams/<algo>.yml`` (``recipe``, default the env id's)
+    with its overrides, the seed, and the run's bookkeeping. ``timesteps`` and ``n_envs`` override
+    the entry's ``n_timesteps`` and ``n_envs``, ``env_kwargs`` and ``hyperparams`` add to its own;
+    ``init_from`` starts from a PPO model's policy weights (:mod:`baselines.warm_start`). Model
+    selection plays ``eval_episodes`` held-out episodes at every checkpoint, ``checkpoint_every``
+    environment steps."""
+
+    algo: str = "ppo"
+    seed: int = 0
+    recipe: str | None = None
+    timesteps: int | None = None
+    n_envs: int | None = None
+    run_dir: str | None = None
+    env_kwargs: dict = field(default_factory=dict)
+    hyperparams: dict = field(default_factory=dict)
+    init_from: str | None = None
+    eval_episodes: int = 16
+    checkpoint_every: int = 200_000
+
+
+ALGOS = ("ppo", "sac")
+
+
+def _algo_class(name: str):
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+
+    return {"ppo": PPO, "sac": SAC}[name]
+
+
+def train(request: RunRequest | None = None, resume: str | None = None, progress: bool = True,
+          command: str | None = None) -> str:
+    """Train and return the run folder: a new run for ``request``, or the run folder ``resume``
+    continued from its last checkpoint with the settings it started with. See the module docstring."""
+    import torch
 
     torch.set_num_threads(1)  # about 20x faster than the default for small MLPs on 2 cores
-    algos = {"ppo": PPO, "sac": SAC}
-    if resume:
-        run_dir = resume
-        with open(os.path.join(run_dir, "config.yml")) as f:
-            config = yaml.safe_load(f)
-        algo, seed = config["algo"], config["seed"]
-        # the run goes on as it started: its selection scores stay comparable with the record's
-        eval_episodes = config.get("eval_episodes", eval_episodes)
-        checkpoint_every = config.get("checkpoint_every", checkpoint_every)
-    else:
-        if algo not in algos:
-            raise ValueError(f"algo must be one of {sorted(algos)}, got {algo!r}")
-        hp = {**load_hyperparams(algo, recipe or ENV_ID), **(hyperparams or {})}
-        hp["env_kwargs"] = {**hp.get("env_kwargs", {}), **(env_kwargs or {})}
-        if timesteps is not None:
-            hp["n_timesteps"] = timesteps
-        if n_envs is not None:
-            hp["n_envs"] = n_envs
-        scenario = hp["env_kwargs"].get("scenario", "case1")
-        run_dir = run_dir or os.path.join("runs", f"{algo}_{recipe or scenario}_s{seed}")
-        config = {"algo": algo, "seed": seed, "env_id": ENV_ID, "recipe": recipe, "hyperparams": hp,
-                  "eval_episodes": eval_episodes, "checkpoint_every": checkpoint_every, "init_from": init_from}
-        os.makedirs(run_dir, exist_ok=True)
-        with open(os.path.join(run_dir, "config.yml"), "w") as f:
-            yaml.safe_dump(config, f, sort_keys=False)
+    run_dir, config = _resumed(resume) if resume else _new_run(request or RunRequest())
     with open(os.path.join(run_dir, "command.txt"), "a") as f:
         f.write((command or shlex.join(sys.argv)) + "\n")
+    run = _build(run_dir, config, resumed=resume is not None)
+    if run.done >= run.total:
+        print(f"{run_dir}: already trained for {run.done} >= {run.total} steps")
+        return run_dir
+    _learn(run, _callbacks(run), progress)
+    record = selection_record(run_dir)
+    if record:
+        print(f"selected model: {os.path.join(run_dir, 'best', 'best_model.zip')} ({record['steps']} steps, "
+              f"mean return {record['mean_reward']:.1f} on {run.eval_episodes} selection episodes)")
+    return run_dir
 
+
+def _new_run(request: RunRequest) -> tuple[str, dict]:
+    """The run folder and ``config.yml`` of a new run (written)."""
+    if request.algo not in ALGOS:
+        raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {request.algo!r}")
+    hp = {**load_hyperparams(request.algo, request.recipe or ENV_ID), **request.hyperparams}
+    hp["env_kwargs"] = {**hp.get("env_kwargs", {}), **request.env_kwargs}
+    if request.timesteps is not None:
+        hp["n_timesteps"] = request.timesteps
+    if request.n_envs is not None:
+        hp["n_envs"] = request.n_envs
+    scenario = hp["env_kwargs"].get("scenario", "case1")
+    run_dir = request.run_dir or os.path.join("runs", f"{request.algo}_{request.recipe or scenario}_s{request.seed}")
+    config = {"algo": request.algo, "seed": request.seed, "env_id": ENV_ID, "recipe": request.recipe,
+              "hyperparams": hp, "eval_episodes": request.eval_episodes,
+              "checkpoint_every": request.checkpoint_every, "init_from": request.init_from}
+    os.makedirs(run_dir, exist_ok=True)
+    with open(os.path.join(run_dir, "config.yml"), "w") as f:
+        yaml.safe_dump(config, f, sort_keys=False)
+    return run_dir, config
+
+
+def _resumed(run_dir: str) -> tuple[str, dict]:
+    """A run folder's own ``config.yml``: a resumed run goes on as it started, so that its
+    selection scores stay comparable with the record's (older folders lack the last two keys)."""
+    with open(os.path.join(run_dir, "config.yml")) as f:
+        config = yaml.safe_load(f)
+    config.setdefault("eval_episodes", RunRequest.eval_episodes)
+    config.setdefault("checkpoint_every", RunRequest.checkpoint_every)
+    return run_dir, config
+
+
+@dataclass
+class _Run:
+    """A run ready to learn: its folder, model, environments and step counts."""
+
+    run_dir: str
+    model: Any
+    eval_env: Any
+    n_envs: int
+    total: int  # the run's environment steps
+    done: int  # of which already trained (a resumed run)
+    resumed_from: tuple[str, int] | None
+    eval_episodes: int
+    checkpoint_every: int
+
+    @property
+    def checkpoints(self) -> str:
+        return os.path.join(self.run_dir, "checkpoints")
+
+    @property
+    def has_replay_buffer(self) -> bool:
+        return self.model.__class__.__name__ == "SAC"
+
+
+def _build(run_dir: str, config: dict, resumed: bool) -> _Run:
+    """The config's environments and model: from the last complete checkpoint when resuming."""
     hp = dict(config["hyperparams"])
     total = int(float(hp.pop("n_timesteps")))
     n = int(hp.pop("n_envs", 1))
@@ -212,9 +283,10 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     for key in _ZOO_ONLY:
         hp.pop(key, None)
     hp = schedules(hp)
-    cls = algos[config["algo"]]
+    cls = _algo_class(config["algo"])
+    seed = config["seed"]
     ckpt_dir = os.path.join(run_dir, "checkpoints")
-    last = _last_checkpoint(run_dir) if resume else None
+    last = _last_checkpoint(run_dir) if resumed else None
     stats = None if last is None else os.path.join(ckpt_dir, f"model_vecnormalize_{last[1]}_steps.pkl")
     venv = make_vec_env(env_kw, n, seed, normalize, stats)
     # model selection: held-out seeds that neither training nor `confine evaluate` draws, over the
@@ -222,66 +294,72 @@ def train(algo: str = "ppo", seed: int = 0, timesteps: int | None = None, n_envs
     # the Definition says, even where training only penalises it
     eval_kw = {k: v for k, v in env_kw.items() if k not in ("horizon", "terminate_on_keepout")}
     eval_kw.update(eval_env_kwargs)  # a recipe's changes for selection (randomised: redraw after the horizon)
+    eval_episodes = config["eval_episodes"]
     eval_env = make_vec_env(eval_kw, min(n, eval_episodes), SELECTION_SEED + seed, normalize, stats, training=False)
-
     if last is not None:
         model = cls.load(last[0], env=venv, device="cpu")
         buffer = os.path.join(ckpt_dir, f"model_replay_buffer_{last[1]}_steps.pkl")
-        if cls is SAC and os.path.exists(buffer):
+        if cls.__name__ == "SAC" and os.path.exists(buffer):
             model.load_replay_buffer(buffer)
-        done = last[1]
     else:
         model = cls(policy, venv, seed=seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs,
                     tensorboard_log=os.path.join(run_dir, "tb"), **hp)
         if config.get("init_from"):
-            if cls is not PPO:
+            if cls.__name__ != "PPO":
                 raise ValueError("init_from works with algo='ppo' only")
             from baselines.warm_start import load_policy_weights
 
             sc = venv.get_attr("scenario")[0]
             load_policy_weights(model.policy, config["init_from"], sc.n_leaders, sc.n_followers)
-        done = 0
-    if done >= total:
-        print(f"{run_dir}: already trained for {done} >= {total} steps")
-        return run_dir
+    return _Run(run_dir, model, eval_env, n, total, 0 if last is None else last[1], last, eval_episodes,
+                config["checkpoint_every"])
 
-    save_freq = max(1, checkpoint_every // n)
-    checkpoint = CheckpointCallback(save_freq, ckpt_dir, name_prefix="model", save_vecnormalize=True,
-                                    save_replay_buffer=cls is SAC)
-    evaluation = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=save_freq,
-                              best_model_save_path=os.path.join(run_dir, "best"), deterministic=True, verbose=0,
-                              callback_on_new_best=_selection_recorder(run_dir))
-    if last is not None:  # a resumed run keeps the best so far unless a later model beats it
-        evaluation.best_mean_reward = selection_record(run_dir).get("mean_reward", -float("inf"))
 
-    def save_now(tag: str) -> None:
-        # the same names as CheckpointCallback, so that --resume finds either
-        steps = model.num_timesteps
-        model.save(os.path.join(ckpt_dir, f"model_{steps}_steps"))
-        if model.get_vec_normalize_env() is not None:
-            model.get_vec_normalize_env().save(os.path.join(ckpt_dir, f"model_vecnormalize_{steps}_steps.pkl"))
-        if cls is SAC:
-            model.save_replay_buffer(os.path.join(ckpt_dir, f"model_replay_buffer_{steps}_steps.pkl"))
-        print(f"\n{tag}: checkpoint at {model.num_timesteps} steps in {ckpt_dir}; continue with --resume {run_dir}")
+def _callbacks(run: _Run):
+    """Checkpoints (model, VecNormalize statistics, SAC's replay buffer) and model selection,
+    both every ``checkpoint_every`` environment steps."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
 
+    save_freq = max(1, run.checkpoint_every // run.n_envs)
+    checkpoint = CheckpointCallback(save_freq, run.checkpoints, name_prefix="model", save_vecnormalize=True,
+                                    save_replay_buffer=run.has_replay_buffer)
+    evaluation = EvalCallback(run.eval_env, n_eval_episodes=run.eval_episodes, eval_freq=save_freq,
+                              best_model_save_path=os.path.join(run.run_dir, "best"), deterministic=True, verbose=0,
+                              callback_on_new_best=_selection_recorder(run.run_dir))
+    if run.resumed_from is not None:  # a resumed run keeps the best so far unless a later model beats it
+        evaluation.best_mean_reward = selection_record(run.run_dir).get("mean_reward", -float("inf"))
+    return CallbackList([checkpoint, evaluation])
+
+
+def _save_checkpoint(run: _Run, tag: str) -> None:
+    """A checkpoint now, under CheckpointCallback's names, so that ``--resume`` finds either."""
+    model, ckpt_dir = run.model, run.checkpoints
+    steps = model.num_timesteps
+    model.save(os.path.join(ckpt_dir, f"model_{steps}_steps"))
+    if model.get_vec_normalize_env() is not None:
+        model.get_vec_normalize_env().save(os.path.join(ckpt_dir, f"model_vecnormalize_{steps}_steps.pkl"))
+    if run.has_replay_buffer:
+        model.save_replay_buffer(os.path.join(ckpt_dir, f"model_replay_buffer_{steps}_steps.pkl"))
+    print(f"\n{tag}: checkpoint at {steps} steps in {ckpt_dir}; continue with --resume {run.run_dir}")
+
+
+def _learn(run: _Run, callbacks, progress: bool) -> None:
+    """The checkpointed loop: an interrupt (Ctrl-C, SIGTERM) writes a checkpoint before it ends
+    the run; a finished run writes ``model.zip`` (+ ``vecnormalize.pkl``) and a last checkpoint."""
+    model = run.model
     previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:
-        model.learn(total_timesteps=total - done, callback=CallbackList([checkpoint, evaluation]),
-                    reset_num_timesteps=last is None, progress_bar=progress, tb_log_name="run")
+        model.learn(total_timesteps=run.total - run.done, callback=callbacks,
+                    reset_num_timesteps=run.resumed_from is None, progress_bar=progress, tb_log_name="run")
     except KeyboardInterrupt:
-        save_now("interrupted")
+        _save_checkpoint(run, "interrupted")
         raise
     finally:
         signal.signal(signal.SIGTERM, previous)
-    model.save(os.path.join(run_dir, "model"))
+    model.save(os.path.join(run.run_dir, "model"))
     if model.get_vec_normalize_env() is not None:
-        model.get_vec_normalize_env().save(os.path.join(run_dir, "vecnormalize.pkl"))
-    save_now("finished")
-    record = selection_record(run_dir)
-    if record:
-        print(f"selected model: {os.path.join(run_dir, 'best', 'best_model.zip')} ({record['steps']} steps, "
-              f"mean return {record['mean_reward']:.1f} on {eval_episodes} selection episodes)")
-    return run_dir
+        model.get_vec_normalize_env().save(os.path.join(run.run_dir, "vecnormalize.pkl"))
+    _save_checkpoint(run, "finished")
 
 
 def selection_record(run_dir: str) -> dict[str, Any]:
@@ -335,11 +413,11 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        run_dir = train(args.algo, args.seed, None if args.timesteps is None else int(args.timesteps), args.n_envs,
-                        args.run_dir, _parse_kv(args.env_kwargs), args.resume, args.eval_episodes,
-                        args.checkpoint_every, not args.no_progress,
-                        command=shlex.join(["confine", "train", *(sys.argv[1:] if argv is None else argv)]),
-                        hyperparams=_parse_kv(args.hyperparams), recipe=args.recipe, init_from=args.init_from)
+        request = RunRequest(args.algo, args.seed, args.recipe, None if args.timesteps is None else int(args.timesteps),
+                             args.n_envs, args.run_dir, _parse_kv(args.env_kwargs), _parse_kv(args.hyperparams),
+                             args.init_from, args.eval_episodes, args.checkpoint_every)
+        run_dir = train(request, args.resume, not args.no_progress,
+                        command=shlex.join(["confine", "train", *(sys.argv[1:] if argv is None else argv)]))
     except KeyboardInterrupt:
         return 130
     print(f"run folder: {run_dir}")

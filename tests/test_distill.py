@@ -57,7 +57,7 @@ def test_fit_regresses_the_policy_mean_on_weighted_labels():
     import torch
     from stable_baselines3 import PPO
 
-    from baselines.distill import fit
+    from baselines.distill import FitOptions, fit
     from confine_env.wrappers.sb3 import ConfineSB3VecEnv
 
     torch.set_num_threads(1)
@@ -66,13 +66,13 @@ def test_fit_regresses_the_policy_mean_on_weighted_labels():
     states = rng.uniform(-1, 1, (512, 18)).astype(np.float32)
     labels = np.tanh(states[:, :2] @ np.array([[0.8, -0.3], [0.2, 0.6]]))
     before = np.mean(np.sum((model.predict(states, deterministic=True)[0] - labels) ** 2, axis=1))
-    loss = fit(model, states, labels, np.ones(len(states)), epochs=60, lr=3e-3, batch=64, seed=0)
+    loss = fit(model, states, labels, np.ones(len(states)), FitOptions(epochs=60, lr=3e-3, batch=64, seed=0))
     after = np.mean(np.sum((model.predict(states, deterministic=True)[0] - labels) ** 2, axis=1))
     assert after < 0.05 * before and after < 2e-3 and loss == pytest.approx(after, rel=0.5, abs=1e-3)
     far = labels.copy()
     far[:256] = -labels[:256]  # contradicting labels with zero weight: ignored
     weights = np.r_[np.zeros(256), np.ones(256)]
-    fit(model, states, far, weights, epochs=20, lr=3e-3, batch=64, seed=0)
+    fit(model, states, far, weights, FitOptions(epochs=20, lr=3e-3, batch=64, seed=0))
     kept = np.mean(np.sum((model.predict(states[:256], deterministic=True)[0] - labels[:256]) ** 2, axis=1))
     assert kept < 5e-3
 
@@ -104,7 +104,7 @@ def test_fit_runs_on_its_threads_and_restores_the_count(monkeypatch):
     seen = []
     monkeypatch.setattr(distill, "_fit", lambda *args: seen.append(torch.get_num_threads()) or 0.0)
     torch.set_num_threads(1)
-    distill.fit(None, np.zeros((4, 18)), np.zeros((4, 2)), np.ones(4), 1, 1e-3, 4, 0, threads=2)
+    distill.fit(None, np.zeros((4, 18)), np.zeros((4, 2)), np.ones(4), distill.FitOptions(1, 1e-3, 4, 0, threads=2))
     assert seen == [2] and torch.get_num_threads() == 1
 
 
@@ -154,7 +154,7 @@ def test_an_egocentric_student_is_labelled_and_fitted_as_it_acts(tmp_path):
     from stable_baselines3 import PPO
 
     from agents.sb3 import SB3Policy
-    from baselines.distill import fit
+    from baselines.distill import FitOptions, fit
 
     student = os.path.join("baselines", "models", "ppo_m3.zip")
     out = str(tmp_path / "run")
@@ -167,7 +167,7 @@ def test_an_egocentric_student_is_labelled_and_fitted_as_it_acts(tmp_path):
     np.testing.assert_allclose(labels[~corrected], own[~corrected], atol=1e-6)
     target = np.clip(own + 0.3, -1.0, 1.0).astype(np.float32)
     before = np.mean((own - target) ** 2)
-    fit(model, states, target, np.ones(len(states)), 30, 1e-3, 64, 0)
+    fit(model, states, target, np.ones(len(states)), FitOptions(30, 1e-3, 64, 0))
     with torch.no_grad():
         after = np.mean((model.predict(states, deterministic=True)[0] - target) ** 2)
     assert after < 0.5 * before

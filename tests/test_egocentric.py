@@ -18,7 +18,7 @@ from stable_baselines3 import PPO
 
 from agents.egocentric import EgocentricPolicy, leader_frame, to_leader_frame
 from agents.numpy_policy import NumpyMlpPolicy
-from baselines.train import policy_class, train
+from baselines.train import RunRequest, policy_class, train
 
 
 def _rotate_pairs(obs: np.ndarray, phi: float) -> np.ndarray:
@@ -102,9 +102,11 @@ def test_odd_layouts_and_the_set_encoding_are_refused():
 
 
 def test_egocentric_three_leader_training_smoke_run_saves_and_reloads(tmp_path):
-    path = train("ppo", seed=0, timesteps=768, n_envs=2, run_dir=str(tmp_path / "ego"), eval_episodes=1,
-                 checkpoint_every=768, progress=False, env_kwargs={"n_leaders": 3, "horizon": 1.0, "residual": -1},
-                 hyperparams={"n_steps": 64, "batch_size": 128, "n_epochs": 1, "policy": "EgocentricPolicy"})
+    path = train(RunRequest("ppo", seed=0, timesteps=768, n_envs=2, run_dir=str(tmp_path / "ego"), eval_episodes=1,
+                            checkpoint_every=768, env_kwargs={"n_leaders": 3, "horizon": 1.0, "residual": -1},
+                            hyperparams={"n_steps": 64, "batch_size": 128, "n_epochs": 1,
+                                         "policy": "EgocentricPolicy"}),
+                 progress=False)
     model = PPO.load(os.path.join(path, "model.zip"), device="cpu")
     assert type(model.policy) is EgocentricPolicy
     obs = np.random.default_rng(2).uniform(-2, 2, (6, model.observation_space.shape[0])).astype(np.float32)

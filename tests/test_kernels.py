@@ -28,7 +28,6 @@ def _run_and_compare(env, actions_fn, n_steps, restart=True, track_closest=False
     sc = u.scenario
     ph = sc.physics
     ref = u.engine.fol[:, :, 0].T.copy()
-    lap = ph.laplacian(sc.n_followers) if ph.coupled else None
     worst, closest = 0.0, np.inf
     obs = None
     for k in range(n_steps):
@@ -37,11 +36,9 @@ def _run_and_compare(env, actions_fn, n_steps, restart=True, track_closest=False
         velocity = np.clip(action, -1, 1) * sc.leader_max_speed
         if restart:
             ref = u.engine.fol[:, :, 0].T.copy()
-        ref = reference_interval(ref, leader0, velocity, sc.dt, ph.A, ph.k, ph.alpha, lap,
-                                 ph.consensus_position_gain, ph.consensus_velocity_gain)
+        ref = reference_interval(ref, leader0, velocity, sc.dt, ph)
         if track_closest:
-            closest = min(closest, closest_leader_distance(u.engine.fol[:, :, 0].T, leader0, velocity, sc.dt,
-                                                           ph.A, ph.k, ph.alpha))
+            closest = min(closest, closest_leader_distance(u.engine.fol[:, :, 0].T, leader0, velocity, sc.dt, ph))
         obs, _, terminated, truncated, info = env.step(action)
         assert reason_name(info["termination_reason"]) != "integration_failed"
         worst = max(worst, float(np.max(np.abs(info["followers"] - ref))))
@@ -104,7 +101,7 @@ def test_alpha_modes_match_dop853(alpha):
     state = np.ascontiguousarray(fol.T[:, :, None])
     h = np.array([0.02])
     for _ in range(5):
-        ref = reference_interval(fol, leader0, vel, 0.02, ph.A, ph.k, alpha)
+        ref = reference_interval(fol, leader0, vel, 0.02, ph)
         status, _ = kernels.integrate_interval(state, leader0[:, None].copy(), vel[:, None].copy(), 0.02, h, args)
         assert status[0] == kernels.STATUS_OK
         assert np.max(np.abs(state[:, :, 0].T - ref)) < TOL

@@ -153,12 +153,12 @@ def test_roa_with_several_leaders_matches_multi_leader_episodes():
     PettingZoo env started from the same draws, and the radius decides some draws each way."""
     from agents import PhasedOpenLoopLeaders
     from confine_env import make_scenario
-    from confine_env.analysis.roa import confinement_probability
+    from confine_env.analysis.roa import Execution, confinement_probability
     from confine_env.core.engine import sample_followers
 
     sc = make_scenario("case1", n_leaders=2, horizon=5.0)
     res = confinement_probability(sc, PhasedOpenLoopLeaders(sc, direction=-1), 0.15, samples=12, seed=4,
-                                  batch_size=5)
+                                  execution=Execution(batch_size=5))
     rng = np.random.default_rng(4)
     center = sc.trajectory.position(np.zeros(1))[:, 0]
     wins = [_phased_episode(2, 0, -1, {"followers": sample_followers([rng], sc.n_followers, 0.15, center)[0]},

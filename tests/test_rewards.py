@@ -80,8 +80,10 @@ def _segment_distance(a, b):
     return np.where(inside, np.minimum(foot, ends), ends)
 
 
-def _numpy_outcome(fol_xy, target, rel0, rel1, R, ef, outside, tracking, keepout, confined):
-    """fol_xy (B, N, 2), target (B, 2), rel0 / rel1 (B, M, 2) leader minus target at the step's start / end."""
+def _numpy_outcome(fol_xy, target, rel0, rel1, reward, confined):
+    """fol_xy (B, N, 2), target (B, 2), rel0 / rel1 (B, M, 2) leader minus target at the step's start
+    / end; ``reward`` is ``(R, escape_factor, (outside, tracking, keepout) penalties)``."""
+    R, ef, (outside, tracking, keepout) = reward
     d = np.sqrt(np.sum((fol_xy - target[:, None, :]) ** 2, axis=2))  # (B, N)
     inside = (d < R).mean(axis=1)
     out_term = np.minimum(np.maximum(0.0, d / R - 1.0), ef - 1.0).mean(axis=1)
@@ -143,7 +145,7 @@ def test_reward_cost_and_flags_match_numpy(case):
     fol[2:4] = 7.0  # velocities play no part
     leader = (rel1 + target[:, None, :]).transpose(2, 1, 0)
     got = outcome(fol, rel0.transpose(2, 1, 0), leader, target.T, sc, confined=confined)
-    want = _numpy_outcome(fol_xy, target, rel0, rel1, R, ef, outside, tracking, keepout, confined)
+    want = _numpy_outcome(fol_xy, target, rel0, rel1, (R, ef, (outside, tracking, keepout)), confined)
     np.testing.assert_allclose(got["reward"], want["reward"], rtol=1e-12, atol=1e-12)
     for key in ("cost", "escaped", "confined", "leader_cost", "outside"):
         if key in got:  # "outside": a follower at or beyond R at the step's end

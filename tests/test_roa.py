@@ -12,7 +12,7 @@ import pytest
 
 from agents import OpenLoopLeader
 from confine_env import make_scenario
-from confine_env.analysis.roa import confinement_probability, r50
+from confine_env.analysis.roa import Execution, Progress, confinement_probability, r50
 from confine_env.analysis.stats import wilson_interval
 
 
@@ -41,7 +41,8 @@ def test_identical_draws_give_all_or_nothing():
     dependence of one lane on another or on uninitialised memory)."""
     sc = make_scenario("case1", horizon=20.0)
     for direction in (1, -1):
-        res = confinement_probability(sc, OpenLoopLeader(sc, direction=direction), 0.0, samples=150, batch_size=64)
+        res = confinement_probability(sc, OpenLoopLeader(sc, direction=direction), 0.0, samples=150,
+                                      execution=Execution(batch_size=64))
         assert res.fraction in (0.0, 1.0)
 
 
@@ -53,7 +54,7 @@ def test_matches_single_env_episodes():
 
     sc = make_scenario("case1", horizon=30.0)
     leader = OpenLoopLeader(sc, direction=-1)
-    res = confinement_probability(sc, leader, 0.15, samples=12, seed=4, batch_size=5)
+    res = confinement_probability(sc, leader, 0.15, samples=12, seed=4, execution=Execution(batch_size=5))
     env = gym.make("confine_env/Confine-v0", horizon=30.0).unwrapped
     rng = np.random.default_rng(4)
     wins = 0
@@ -94,12 +95,13 @@ def test_sweep_is_the_per_radius_estimates_and_its_progress_counts_add_up(tmp_pa
 
     sc = make_scenario("case1", horizon=3.0)
     leader = OpenLoopLeader(sc, direction=-1)
-    rows = sweep(sc, leader, [0.05, 0.6], samples=10, seed=5, batch_size=4, progress=True)
-    single = [confinement_probability(sc, leader, r, samples=10, seed=5, batch_size=4) for r in (0.05, 0.6)]
+    rows = sweep(sc, leader, [0.05, 0.6], samples=10, seed=5, execution=Execution(batch_size=4), progress=True)
+    single = [confinement_probability(sc, leader, r, samples=10, seed=5, execution=Execution(batch_size=4))
+              for r in (0.05, 0.6)]
     assert rows == single and rows[0].fraction > rows[1].fraction
     steps, decided = [], []
-    confinement_probability(sc, leader, 0.6, samples=10, seed=5, batch_size=4, on_step=steps.append,
-                            on_decided=decided.append)
+    confinement_probability(sc, leader, 0.6, samples=10, seed=5, execution=Execution(batch_size=4),
+                            progress=Progress(on_step=steps.append, on_decided=decided.append))
     assert sum(steps) == math.ceil(10 / 4) * sc.max_steps and sum(decided) == 10
     plot_sweep(rows, str(tmp_path / "roa.png"), title="case1", r50_value=0.3)
     assert (tmp_path / "roa.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

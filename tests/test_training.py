@@ -20,7 +20,7 @@ import torch
 from stable_baselines3 import PPO, SAC
 
 from baselines.evaluate import SHIPPED_MODEL, evaluate
-from baselines.train import train
+from baselines.train import RunRequest, train
 from confine_env.envs.single import ConfineEnv
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -36,9 +36,9 @@ def test_ppo_smoke_run_saves_the_trained_policy_and_its_normalisation(tmp_path):
     from agents.sb3 import load_sb3_policy
 
     def run(seed, name):
-        return train("ppo", seed=seed, timesteps=1024, n_envs=8, run_dir=str(tmp_path / name), eval_episodes=2,
-                     checkpoint_every=512, progress=False, hyperparams={**SMALL, "normalize": True},
-                     env_kwargs={"horizon": 1.0})
+        return train(RunRequest("ppo", seed=seed, timesteps=1024, n_envs=8, run_dir=str(tmp_path / name),
+                                eval_episodes=2, checkpoint_every=512, hyperparams={**SMALL, "normalize": True},
+                                env_kwargs={"horizon": 1.0}), progress=False)
 
     path = run(1, "a")
     for name in ("config.yml", "command.txt", "model.zip", "vecnormalize.pkl", "best/best_model.zip",
@@ -91,8 +91,8 @@ def test_a_resumed_run_keeps_its_selected_model_unless_a_later_one_beats_it(tmp_
     import yaml
 
     run = str(tmp_path / "run")
-    train("ppo", seed=0, timesteps=1024, run_dir=run, n_envs=8, eval_episodes=2, checkpoint_every=512,
-          progress=False, hyperparams=SMALL, env_kwargs={"horizon": 1.0})
+    train(RunRequest("ppo", seed=0, timesteps=1024, run_dir=run, n_envs=8, eval_episodes=2, checkpoint_every=512,
+                     hyperparams=SMALL, env_kwargs={"horizon": 1.0}), progress=False)
     record_path = os.path.join(run, "best", "selection.json")
     with open(record_path) as f:
         first = json.load(f)
@@ -163,10 +163,11 @@ def test_sac_smoke_run_with_replay_buffer_checkpoint(tmp_path):
     final buffer holds both halves of the run, not only the resumed half."""
     from stable_baselines3.common.buffers import ReplayBuffer
 
-    run = train("sac", seed=0, timesteps=400, n_envs=2, run_dir=str(tmp_path / "sac"), eval_episodes=1,
-                checkpoint_every=200, progress=False, env_kwargs={"horizon": 1.0},
-                hyperparams={"learning_starts": 100, "buffer_size": 2000, "batch_size": 32, "train_freq": 1,
-                             "gradient_steps": 1})
+    run = train(RunRequest("sac", seed=0, timesteps=400, n_envs=2, run_dir=str(tmp_path / "sac"), eval_episodes=1,
+                           checkpoint_every=200, env_kwargs={"horizon": 1.0},
+                           hyperparams={"learning_starts": 100, "buffer_size": 2000, "batch_size": 32,
+                                        "train_freq": 1, "gradient_steps": 1}),
+                progress=False)
     ckpt = os.path.join(run, "checkpoints")
     assert os.path.exists(os.path.join(run, "model.zip"))
     assert os.path.exists(os.path.join(ckpt, "model_replay_buffer_200_steps.pkl"))
@@ -188,8 +189,8 @@ def test_resume_skips_a_checkpoint_cut_short_by_a_kill(tmp_path):
 
     ckpt = tmp_path / "checkpoints"
     ckpt.mkdir()
-    run = train("ppo", seed=0, timesteps=512, n_envs=8, run_dir=str(tmp_path), eval_episodes=1,
-                checkpoint_every=256, progress=False, hyperparams=SMALL, env_kwargs={"horizon": 1.0})
+    run = train(RunRequest("ppo", seed=0, timesteps=512, n_envs=8, run_dir=str(tmp_path), eval_episodes=1,
+                           checkpoint_every=256, hyperparams=SMALL, env_kwargs={"horizon": 1.0}), progress=False)
     good = _last_checkpoint(run)
     (ckpt / "model_999999_steps.zip").write_bytes(b"PK\x03\x04 truncated")  # a write the kill interrupted
     assert _last_checkpoint(run) == good
@@ -204,9 +205,9 @@ def test_generalist_recipe_smoke_run_is_reproducible_and_evaluates_on_other_n(tm
     from confine_env.core.scenarios import make_scenario
 
     def run(name):
-        return train("ppo", seed=5, timesteps=768, n_envs=6, run_dir=str(tmp_path / name), eval_episodes=2,
-                     checkpoint_every=384, progress=False, recipe="generalist",
-                     hyperparams={**SMALL, "n_steps": 128}, env_kwargs={"horizon": 1.0, "randomization_groups": 3})
+        return train(RunRequest("ppo", seed=5, timesteps=768, n_envs=6, run_dir=str(tmp_path / name), eval_episodes=2,
+                                checkpoint_every=384, recipe="generalist", hyperparams={**SMALL, "n_steps": 128},
+                                env_kwargs={"horizon": 1.0, "randomization_groups": 3}), progress=False)
 
     path = os.path.join(run("a"), "model.zip")
     again = os.path.join(run("b"), "model.zip")
@@ -233,8 +234,9 @@ def test_plain_recipe_smoke_run_has_no_open_loop_base(tmp_path):
 
     from agents.loading import policy_env_kwargs
 
-    path = train("ppo", seed=0, timesteps=512, n_envs=4, run_dir=str(tmp_path / "plain"), eval_episodes=2,
-                 checkpoint_every=256, progress=False, recipe="plain", hyperparams=SMALL, env_kwargs={"horizon": 1.0})
+    path = train(RunRequest("ppo", seed=0, timesteps=512, n_envs=4, run_dir=str(tmp_path / "plain"), eval_episodes=2,
+                            checkpoint_every=256, recipe="plain", hyperparams=SMALL, env_kwargs={"horizon": 1.0}),
+                 progress=False)
     config = yaml.safe_load(open(os.path.join(path, "config.yml")))
     assert config["recipe"] == "plain" and "residual" not in config["hyperparams"]["env_kwargs"]
     assert config["hyperparams"]["env_kwargs"]["terminate_on_keepout"] is False
@@ -252,9 +254,9 @@ def test_lin_schedule_decays_the_learning_rate_to_zero_and_bad_strings_are_refus
     for bad in ("lin_", "lin_-1", "cos_3e-4", "3e-4x"):
         with pytest.raises(ValueError, match="learning_rate"):
             schedules({"learning_rate": bad})
-    path = train("ppo", seed=0, timesteps=1024, n_envs=4, run_dir=str(tmp_path / "lin"), eval_episodes=1,
-                 checkpoint_every=1024, progress=False, hyperparams={**SMALL, "learning_rate": "lin_1e-3"},
-                 env_kwargs={"horizon": 1.0})
+    path = train(RunRequest("ppo", seed=0, timesteps=1024, n_envs=4, run_dir=str(tmp_path / "lin"), eval_episodes=1,
+                            checkpoint_every=1024, hyperparams={**SMALL, "learning_rate": "lin_1e-3"},
+                            env_kwargs={"horizon": 1.0}), progress=False)
     model = PPO.load(os.path.join(path, "model.zip"), device="cpu")
     assert model.lr_schedule(0.5) == 5e-4  # the schedule is saved with the model (and --resume keeps it)
     assert model.policy.optimizer.param_groups[0]["lr"] == 0.0  # the rate of the last update, at progress 0

@@ -63,15 +63,16 @@ def test_mismatches_are_named(tmp_path):
 
 
 def test_train_init_from_starts_from_the_source(tmp_path):
-    from baselines.train import train
+    from baselines.train import RunRequest, train
 
     source = _model(2, seed=1)
     _save(source, tmp_path / "m2.zip", n_leaders=2)
-    run = train("ppo", seed=0, timesteps=64, n_envs=2, run_dir=str(tmp_path / "run"), eval_episodes=1,
-                checkpoint_every=10_000, progress=False, init_from=str(tmp_path / "m2.zip"),
-                env_kwargs={"n_leaders": 3, "horizon": 0.05},
-                hyperparams={"n_steps": 16, "batch_size": 32, "n_epochs": 1, "learning_rate": 0.0,
-                             "policy_kwargs": "dict(net_arch=[8, 8], log_std_init=-1.0)"})
+    run = train(RunRequest("ppo", seed=0, timesteps=64, n_envs=2, run_dir=str(tmp_path / "run"), eval_episodes=1,
+                           checkpoint_every=10_000, init_from=str(tmp_path / "m2.zip"),
+                           env_kwargs={"n_leaders": 3, "horizon": 0.05},
+                           hyperparams={"n_steps": 16, "batch_size": 32, "n_epochs": 1, "learning_rate": 0.0,
+                                        "policy_kwargs": "dict(net_arch=[8, 8], log_std_init=-1.0)"}),
+                progress=False)
     trained = PPO.load(f"{run}/model.zip", device="cpu")
     obs3 = np.random.default_rng(1).uniform(-1, 1, (4, 26)).astype(np.float32)
     obs2 = np.concatenate([obs3[:, :10], obs3[:, 14:]], axis=1)

@@ -63,17 +63,17 @@ def test_two_task_sweep_writes_both_rows(tmp_path):
 
 
 def test_roa_over_ray_tasks_plays_the_single_run_draws():
-    from baselines.ray_sweep import distributed_roa
+    from baselines.ray_sweep import RoaPlay, distributed_roa
     from confine_env.analysis.roa import confinement_probability
     from confine_env.core.scenarios import make_scenario
 
     overrides = {"horizon": 20.0}
-    ray_rows = distributed_roa("case1", overrides, "open_loop", [0.125], 12, 3, chunks=3, progress=False,
-                               defaults={"direction": -1})
+    ray_rows = distributed_roa(RoaPlay("case1", overrides, "open_loop", defaults={"direction": -1}), [0.125], 12, 3,
+                               chunks=3, progress=False)
     single = confinement_probability(make_scenario("case1", **overrides), _open_loop(overrides), 0.125, 12, 3)
     assert ray_rows[0].successes == single.successes
-    planned = distributed_roa("case1", overrides, "plan:open_loop", [0.125], 4, 3, chunks=2,
-                              planner={"candidates": 4}, progress=False)
+    planned = distributed_roa(RoaPlay("case1", overrides, "plan:open_loop", planner={"candidates": 4}), [0.125], 4,
+                              3, chunks=2, progress=False)
     assert planned[0].samples == 4 and 0 <= planned[0].successes <= 4
 
 

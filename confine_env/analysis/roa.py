@@ -16,6 +16,7 @@ import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,7 +25,7 @@ from confine_env.core.engine import BatchEngine
 from confine_env.core.params import Scenario
 from confine_env.core.policy import leader_actions, observation_options
 
-__all__ = ["RoaResult", "confinement_probability", "sweep", "r50"]
+__all__ = ["RoaResult", "Execution", "Progress", "confinement_probability", "sweep", "r50"]
 
 
 @dataclass(frozen=True)
@@ -40,33 +41,46 @@ class RoaResult:
         return json.dumps(asdict(self))
 
 
+class Execution(NamedTuple):
+    """How an estimate runs, which never changes what it estimates: the draws per engine batch, the
+    kernel's threads (bit-identical to one), and the draws of the seed's stream to skip first, so
+    that chunks of one estimate (Ray tasks, :mod:`baselines.ray_sweep`) play exactly the draws a
+    single run would (with a fixed ``leader_start_phase``; a random phase is drawn after a batch's
+    followers)."""
+
+    batch_size: int = 4096
+    num_threads: int = 1
+    draw_offset: int = 0
+
+
+class Progress(NamedTuple):
+    """Progress callbacks: ``on_step(n)`` with the number of control steps done, ``on_decided(n)``
+    with the number of draws newly decided (failed, or confined to the end)."""
+
+    on_step: Callable[[int], None] | None = None
+    on_decided: Callable[[int], None] | None = None
+
+
 def confinement_probability(scenario: Scenario, policy, radius: float, samples: int = 1000, seed: int = 0,
-                            batch_size: int = 4096, on_step: Callable[[int], None] | None = None,
-                            num_threads: int = 1, on_decided: Callable[[int], None] | None = None,
-                            draw_offset: int = 0) -> RoaResult:
+                            execution: Execution = Execution(), progress: Progress = Progress()) -> RoaResult:
     """Estimate P(R-confined over the horizon) for draws from the 4-ball of ``radius``.
 
     ``policy`` has SB3's ``predict(obs, state, episode_start, deterministic)``; all draws step in
     lockstep, so recurrent state (the open-loop leader's step count) stays uniform.
-    ``on_step(n)`` is called with the number of control steps done, ``on_decided(n)`` with the
-    number of draws newly decided (failed, or confined to the end): for progress bars.
-    ``draw_offset`` skips that many draws of the seed's stream first, so that chunks of one
-    estimate (Ray tasks, :mod:`baselines.ray_sweep`) play exactly the draws a single run would
-    (with a fixed ``leader_start_phase``; a random phase is drawn after a batch's followers).
     """
     if samples < 1:
         raise ValueError(f"samples must be >= 1, got {samples}")
     if not (math.isfinite(radius) and radius >= 0):
         raise ValueError(f"radius must be a finite number >= 0, got {radius}")
     rng = np.random.default_rng(seed)
-    if draw_offset:
-        BatchEngine(scenario, 1).draw_initial_states([rng] * int(draw_offset), {"init_radius": radius})
+    if execution.draw_offset:
+        BatchEngine(scenario, 1).draw_initial_states([rng] * int(execution.draw_offset), {"init_radius": radius})
     successes = 0
-    for start in range(0, samples, batch_size):
-        n = min(batch_size, samples - start)
-        engine = BatchEngine(scenario, n, num_threads=num_threads, **observation_options(policy))
+    for start in range(0, samples, execution.batch_size):
+        n = min(execution.batch_size, samples - start)
+        engine = BatchEngine(scenario, n, num_threads=execution.num_threads, **observation_options(policy))
         engine.reset(np.arange(n), [rng] * n, {"init_radius": radius})  # one stream, lane after lane
-        successes += _run_batch(engine, policy, on_step, on_decided)
+        successes += _run_batch(engine, policy, progress.on_step, progress.on_decided)
     lo, hi = wilson_interval(successes, samples)
     return RoaResult(float(radius), samples, successes, successes / samples, lo, hi)
 
@@ -129,8 +143,9 @@ def r50(radii: Sequence[float], fractions: Sequence[float]) -> float | None:
 
 
 def sweep(scenario: Scenario, policy, radii: Sequence[float], samples: int = 1000, seed: int = 0,
-          batch_size: int = 4096, progress: bool = False, num_threads: int = 1) -> list[RoaResult]:
-    """:func:`confinement_probability` at each radius (same seed: common random numbers)."""
+          execution: Execution = Execution(), progress: bool = False) -> list[RoaResult]:
+    """:func:`confinement_probability` at each radius (same seed: common random numbers), with a
+    progress bar when ``progress``."""
     bar = None
     by_episode = hasattr(policy, "bind")  # a planner: slow steps, so count episodes
     if progress:
@@ -140,16 +155,15 @@ def sweep(scenario: Scenario, policy, radii: Sequence[float], samples: int = 100
             if by_episode:
                 bar = tqdm(total=len(radii) * samples, unit="episode", desc="roa", leave=False)
             else:
-                total = len(radii) * math.ceil(samples / batch_size) * scenario.max_steps
+                total = len(radii) * math.ceil(samples / execution.batch_size) * scenario.max_steps
                 bar = tqdm(total=total, unit="step", desc="roa", leave=False)
         except ImportError:
             bar = None
     update = None if bar is None else bar.update
     out = []
     for radius in radii:
-        out.append(confinement_probability(scenario, policy, radius, samples, seed, batch_size,
-                                           on_step=None if by_episode else update, num_threads=num_threads,
-                                           on_decided=update if by_episode else None))
+        callbacks = Progress(on_decided=update) if by_episode else Progress(on_step=update)
+        out.append(confinement_probability(scenario, policy, radius, samples, seed, execution, callbacks))
     if bar is not None:
         bar.close()
     return out

@@ -83,6 +83,19 @@ class StepResult:
     leader_cost: np.ndarray  # (M, B): each leader's keep-out cost
 
 
+class _StepArrays(NamedTuple):
+    """The arrays of a :class:`StepResult` that the compiled step writes."""
+
+    obs: np.ndarray
+    reward: np.ndarray
+    cost: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    reason: np.ndarray
+    leader_distance: np.ndarray
+    leader_cost: np.ndarray
+
+
 class _Lanes(NamedTuple):
     """The episode state the compiled step reads and updates in place."""
 
@@ -329,9 +342,10 @@ class BatchEngine:
         lanes = _Lanes(self.fol, self.leader, self.leader_vel, self.t, self.steps, self.h, self.confined,
                        self.substeps, self.target_pos, self.target_vel)
         integrate = self.robot is None and not threaded
+        out = _StepArrays(res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason,
+                          res.leader_distance, res.leader_cost)
         self._compiled(_advance, ("advance", integrate), integrate, status, lanes, vel, self._config, pre_pos,
-                       pre_vel, res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason,
-                       res.leader_distance, res.leader_cost)
+                       pre_vel, out)
         return res
 
     def __getstate__(self) -> dict:
@@ -446,9 +460,9 @@ def _leader_velocity(action, base, steps, residual_scale, vmax, vel):
 
 
 @numba.njit(cache=True, nogil=True)
-def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel,
-             obs, reward, cost, terminated, truncated, reason, leader_distance, leader_cost):
-    """One control step for every lane: physics, then target, outcome and observation, fused."""
+def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel, out):
+    """One control step for every lane: physics, then target, outcome and observation, fused,
+    into ``out`` (:class:`_StepArrays`)."""
     fol, leader, t, T = lanes.fol, lanes.leader, lanes.t, config.T
     B = fol.shape[2]
     M = leader.shape[1]
@@ -483,20 +497,21 @@ def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel,
     escaped = np.empty(B, dtype=np.bool_)
     outside = np.empty(B, dtype=np.bool_)
     leashed = np.empty(B, dtype=np.bool_)
-    rewards.step_outcome(fol, rel0, leader, lanes.target_pos, config.reward, reward, cost, lanes.confined, escaped,
-                         outside, leader_distance, leader_cost, leashed)
+    rewards.step_outcome(fol, rel0, leader, lanes.target_pos, config.reward,
+                         rewards.OutcomeArrays(out.reward, out.cost, lanes.confined, escaped, outside,
+                                               out.leader_distance, out.leader_cost, leashed))
     stop_at_keepout = config.reward.terminate_on_keepout
     for b in range(B):
         if status[b] != kernels.STATUS_OK:
-            reason[b] = REASON_INTEGRATION
+            out.reason[b] = REASON_INTEGRATION
         elif escaped[b]:
-            reason[b] = REASON_ESCAPED
+            out.reason[b] = REASON_ESCAPED
         elif config.reward.terminate_on_violation and (not lanes.confined[b] if stop_at_keepout else outside[b]):
-            reason[b] = REASON_VIOLATED
+            out.reason[b] = REASON_VIOLATED
         elif config.reward.terminate_on_leash and leashed[b]:
-            reason[b] = REASON_LEASH
+            out.reason[b] = REASON_LEASH
         else:
-            reason[b] = REASON_NONE
-        terminated[b] = reason[b] != REASON_NONE
-        truncated[b] = lanes.steps[b] >= config.max_steps
-    encode_agents_into(fol, leader, lanes.leader_vel, lanes.target_pos, lanes.target_vel, config.scales, obs)
+            out.reason[b] = REASON_NONE
+        out.terminated[b] = out.reason[b] != REASON_NONE
+        out.truncated[b] = lanes.steps[b] >= config.max_steps
+    encode_agents_into(fol, leader, lanes.leader_vel, lanes.target_pos, lanes.target_vel, config.scales, out.obs)

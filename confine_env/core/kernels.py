@@ -136,7 +136,7 @@ def inv_pow(r2, mode, n, alpha):
 
 
 # ---------------------------------------------------------------- the dynamics (eq:MainSys)
-class _Force(NamedTuple):
+class Force(NamedTuple):
     """The scalars of eq:MainSys. Hot loops take these, not :class:`KernelParams`: passing a tuple
     that holds an array (the Laplacian) into an inlined helper costs a reference count each time."""
 
@@ -149,11 +149,11 @@ class _Force(NamedTuple):
 
 @numba.njit(inline="always")
 def _force(P):
-    return _Force(P.A, P.k, P.power_mode, P.power_n, P.alpha)
+    return Force(P.A, P.k, P.power_mode, P.power_n, P.alpha)
 
 
 @numba.njit(inline="always", error_model="numpy")
-def _repulsion(px, py, lx, ly, F, mode):
+def repulsion(px, py, lx, ly, F, mode):
     """eq:MainSys's repulsion ``A d / |d|^(2 alpha)``, ``d = p - p_l``, of one leader at ``(lx, ly)``.
     ``mode`` is ``F.power_mode``, or that value as a constant where the caller knows it."""
     dx = px - lx
@@ -166,7 +166,7 @@ def _repulsion(px, py, lx, ly, F, mode):
 @numba.njit(inline="always", error_model="numpy")
 def _f(z, lx, ly, F, mode):
     """eq:MainSys for one follower ``z = (x, y, v_x, v_y)`` and one leader: ``dz/dt``."""
-    gx, gy = _repulsion(z[0], z[1], lx, ly, F, mode)
+    gx, gy = repulsion(z[0], z[1], lx, ly, F, mode)
     return z[2], z[3], gx - F.k * z[2], gy - F.k * z[3]
 
 
@@ -179,7 +179,7 @@ def _rhs(y, lx, ly, out, o, b0, b1, P):
     F = _force(P)
     for i in range(N):
         for b in range(b0, b1):
-            gx, gy = _repulsion(y[0, i, b], y[1, i, b], lx[0, b], ly[0, b], F, F.power_mode)
+            gx, gy = repulsion(y[0, i, b], y[1, i, b], lx[0, b], ly[0, b], F, F.power_mode)
             out[o, i, b] = y[2, i, b]
             out[o + 1, i, b] = y[3, i, b]
             out[o + 2, i, b] = gx - F.k * y[2, i, b]
@@ -187,7 +187,7 @@ def _rhs(y, lx, ly, out, o, b0, b1, P):
     for j in range(1, lx.shape[0]):  # further leaders (the multi-leader env)
         for i in range(N):
             for b in range(b0, b1):
-                gx, gy = _repulsion(y[0, i, b], y[1, i, b], lx[j, b], ly[j, b], F, F.power_mode)
+                gx, gy = repulsion(y[0, i, b], y[1, i, b], lx[j, b], ly[j, b], F, F.power_mode)
                 out[o + 2, i, b] += gx
                 out[o + 3, i, b] += gy
     if P.coupled:

@@ -175,9 +175,11 @@ def _follower_entries(x, y, vx, vy, tx, ty, s):
 # after another, which needed a call per lane: inlined into that loop, helpers with array
 # arguments left reference-count calls on every lane). ``out`` is ``(B, agents, entries)``.
 @numba.njit(nogil=True)
-def _put_leader(out, j, kp, kv, leader, leader_vel, target, m, s):
+def _put_leader(out, j, kp, kv, leaders, target, m, s):
     """Agent ``j``'s entries ``kp, kp + 1`` (leader ``m``'s position minus target, / R) and
-    ``kv, kv + 1`` (its last velocity, / leader_max_speed), in every lane."""
+    ``kv, kv + 1`` (its last velocity, / leader_max_speed), in every lane; ``leaders`` is the
+    pair (positions, last velocities)."""
+    leader, leader_vel = leaders
     for b in range(out.shape[0]):
         out[b, j, kp] = _clip((leader[0, m, b] - target[0, b]) * s.inv_R, POSITION_BOUND)
         out[b, j, kp + 1] = _clip((leader[1, m, b] - target[1, b]) * s.inv_R, POSITION_BOUND)
@@ -264,11 +266,11 @@ def encode_agents_into(fol, leader, leader_vel, target, target_vel, scales, out)
     order = _followers_by_distance(fol, target) if scales.sort else np.empty((0, 0), dtype=np.int64)
     for j in range(M):
         # the head (the module docstring's table): own position 0, 1; target velocity 2, 3; own velocity 4, 5
-        _put_leader(out, j, 0, 4, leader, leader_vel, target, j, scales)
+        _put_leader(out, j, 0, 4, (leader, leader_vel), target, j, scales)
         _put_target_velocity(out, j, 2, target_vel, scales)
         for m in range(1, M):  # the other leaders in cyclic order
             o = _HEAD + _PER_LEADER * (m - 1)
-            _put_leader(out, j, o, o + 2, leader, leader_vel, target, (j + m) % M, scales)
+            _put_leader(out, j, o, o + 2, (leader, leader_vel), target, (j + m) % M, scales)
         if scales.slots:
             _put_follower_set(out, j, first, fol, target, scales)
         elif scales.sort:
@@ -286,7 +288,7 @@ def encode_state_into(fol, leader, leader_vel, target, target_vel, scales, out):
         raise ValueError("encode_state_into: out must be C-contiguous")
     rows = out.reshape((out.shape[0], 1, out.shape[1]))  # one agent: the helpers' layout
     for j in range(M):
-        _put_leader(rows, 0, _PER_LEADER * j, _PER_LEADER * j + 2, leader, leader_vel, target, j, scales)
+        _put_leader(rows, 0, _PER_LEADER * j, _PER_LEADER * j + 2, (leader, leader_vel), target, j, scales)
     k = _PER_LEADER * M
     _put_target_velocity(rows, 0, k, target_vel, scales)
     if scales.sort:

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["RewardParams", "reward_params", "closest_approach", "step_outcome", "outcome"]
+__all__ = ["RewardParams", "OutcomeArrays", "reward_params", "closest_approach", "step_outcome", "outcome"]
 
 
 class RewardParams(NamedTuple):
@@ -58,6 +58,19 @@ def reward_params(scenario) -> RewardParams:
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
 
+class OutcomeArrays(NamedTuple):
+    """What :func:`step_outcome` writes, per lane (leading size B; ``leader_cost`` is ``(M, B)``)."""
+
+    reward: np.ndarray
+    cost: np.ndarray
+    confined: np.ndarray  # running: a lane stays confined while every step is (updated in place)
+    escaped: np.ndarray
+    some_outside: np.ndarray  # some follower at R or beyond
+    leader_distance: np.ndarray  # the leaders' closest approach to the target during the step
+    leader_cost: np.ndarray  # each leader's own keep-out cost
+    beyond_leash: np.ndarray  # some leader ended the step beyond the leash
+
+
 @numba.njit(inline="always", error_model="numpy")
 def closest_approach(ax, ay, bx, by):
     """Minimum of ``|a + s (b - a)|`` over ``s in [0, 1]``."""
@@ -73,12 +86,11 @@ def closest_approach(ax, ay, bx, by):
 
 
 @_jit
-def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, escaped, some_outside, leader_distance,
-                 leader_cost, beyond_leash):
-    """Per lane: reward, cost, running ``confined`` flag (updated in place), escape, whether some
-    follower is at R or beyond (``some_outside``), the leaders' closest approach to the target during
-    the step, each leader's own keep-out cost and whether some leader ended the step beyond the
-    leash (``beyond_leash``).
+def step_outcome(fol, rel0, leader, target, params, out):
+    """Per lane, into ``out`` (:class:`OutcomeArrays`): reward, cost, the running ``confined`` flag,
+    escape, whether some follower is at R or beyond, the leaders' closest approach to the target
+    during the step, each leader's own keep-out cost and whether some leader ended the step beyond
+    the leash.
 
     ``fol (4, N, B)``, ``rel0 (2, M, B)`` leader-minus-target at the step's start, ``leader
     (2, M, B)`` and ``target (2, B)`` at its end; ``leader_cost`` is ``(M, B)``. The lane's cost is
@@ -113,7 +125,7 @@ def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, esca
             ex = leader[0, j, b] - target[0, b]
             ey = leader[1, j, b] - target[1, b]
             dj = closest_approach(rel0[0, j, b], rel0[1, j, b], ex, ey)
-            leader_cost[j, b] = 1.0 if dj < R else 0.0
+            out.leader_cost[j, b] = 1.0 if dj < R else 0.0
             lead = min(lead, dj)
             if params.keepout_margin > 0.0:  # off by default
                 margin += min(max(0.0, 1.0 - (dj / R - 1.0) / params.keepout_margin), 1.0)
@@ -121,16 +133,16 @@ def step_outcome(fol, rel0, leader, target, params, reward, cost, confined, esca
                 excess = math.sqrt(ex * ex + ey * ey) / R - params.leash_factor
                 beyond = beyond or excess > 0.0
                 leash += min(max(0.0, excess), 1.0)
-        leader_distance[b] = lead
+        out.leader_distance[b] = lead
         c = 1.0 if lead < R else 0.0
-        cost[b] = c
-        reward[b] = ((inside - params.outside_penalty * outside - params.tracking_penalty * tracking) / N
-                     - params.keepout_penalty * c - params.leash_penalty * leash / leader.shape[1]
-                     - params.keepout_margin_penalty * margin / leader.shape[1])
-        confined[b] = confined[b] and inside == N and c == 0.0
-        escaped[b] = far
-        some_outside[b] = inside < N
-        beyond_leash[b] = beyond
+        out.cost[b] = c
+        out.reward[b] = ((inside - params.outside_penalty * outside - params.tracking_penalty * tracking) / N
+                         - params.keepout_penalty * c - params.leash_penalty * leash / leader.shape[1]
+                         - params.keepout_margin_penalty * margin / leader.shape[1])
+        out.confined[b] = out.confined[b] and inside == N and c == 0.0
+        out.escaped[b] = far
+        out.some_outside[b] = inside < N
+        out.beyond_leash[b] = beyond
 
 
 def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.ndarray, scenario,
@@ -140,18 +152,12 @@ def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.nd
     rel0, leader = np.asarray(rel0, float), np.asarray(leader, float)
     if rel0.ndim == 2:  # one leader
         rel0, leader = rel0[:, None, :], leader[:, None, :]
-    out = {
-        "reward": np.empty(b),
-        "cost": np.empty(b),
-        "confined": np.ones(b, dtype=np.bool_) if confined is None else confined.copy(),
-        "escaped": np.empty(b, dtype=np.bool_),
-        "outside": np.empty(b, dtype=np.bool_),
-        "leader_distance": np.empty(b),
-        "leader_cost": np.empty((leader.shape[1], b)),
-        "beyond_leash": np.empty(b, dtype=np.bool_),
-    }
+    arrays = OutcomeArrays(reward=np.empty(b), cost=np.empty(b),
+                           confined=np.ones(b, dtype=np.bool_) if confined is None else confined.copy(),
+                           escaped=np.empty(b, dtype=np.bool_), some_outside=np.empty(b, dtype=np.bool_),
+                           leader_distance=np.empty(b), leader_cost=np.empty((leader.shape[1], b)),
+                           beyond_leash=np.empty(b, dtype=np.bool_))
     step_outcome(np.ascontiguousarray(fol, float), np.ascontiguousarray(rel0, float),
                  np.ascontiguousarray(leader, float), np.ascontiguousarray(target, float),
-                 reward_params(scenario), out["reward"], out["cost"], out["confined"],
-                 out["escaped"], out["outside"], out["leader_distance"], out["leader_cost"], out["beyond_leash"])
-    return out
+                 reward_params(scenario), arrays)
+    return {("outside" if name == "some_outside" else name): value for name, value in arrays._asdict().items()}

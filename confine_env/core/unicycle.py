@@ -25,20 +25,21 @@ Modelling choices (the paper leaves them open; all are parameters of
 
 State per follower: ``(x, y, w_x, w_y, theta, I)``. The right-hand side is not smooth (deadband,
 clipping, sample-and-hold), so it is integrated with fixed-step RK4, ``robot_substeps`` steps per
-control interval; the leader sample is refreshed at substep starts. The repulsion is the one of
-:mod:`confine_env.core.kernels` (its ``inv_pow``), not a copy.
+control interval; the leader sample is refreshed at substep starts. The repulsion is
+:func:`confine_env.core.kernels.repulsion`, the point-mass followers' own (eq:MainSys).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
-from confine_env.core.kernels import R2_FLOOR, KernelParams, inv_pow
+from confine_env.core.kernels import Force, KernelParams, repulsion
 
-__all__ = ["ROBOT_STATE", "robot_args", "integrate_robots", "robot_velocity"]
+__all__ = ["ROBOT_STATE", "RobotParams", "robot_args", "integrate_robots", "robot_velocity"]
 
 ROBOT_STATE = 6  # x, y, w_x, w_y, theta, I
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
@@ -57,27 +58,40 @@ def _forward_speed(wx, wy, th, min_speed, max_speed):
     return max(-max_speed, min(max_speed, u))
 
 
+class RobotParams(NamedTuple):
+    """The robot kernel's parameters (scalars only, so the inlined right-hand side takes them freely)."""
+
+    substeps: int  # RK4 steps per control interval
+    sensing_period: float  # s between leader samples; <= 0: continuous sensing
+    force: Force  # eq:MainSys on the virtual velocity
+    heading_kp: float
+    heading_ki: float
+    max_turn: float  # rad/s (inf: unbounded)
+    min_speed: float  # m/s: the motors' deadband
+    max_speed: float  # m/s (inf: unbounded)
+    toward_w: bool  # heading reference: along w (True) or away from the leader
+
+
 @numba.njit(inline="always", error_model="numpy")
-def _robot_rhs(s, lx, ly, A, k, mode, n, alpha, kp, ki, max_turn, min_speed, max_speed, toward_w, out):
+def _robot_rhs(s, lx, ly, P, out):
     x, y, wx, wy, th, integ = s[0], s[1], s[2], s[3], s[4], s[5]
-    dx, dy = x - lx, y - ly
-    r2 = max(dx * dx + dy * dy, R2_FLOOR)
-    g = A * inv_pow(r2, mode, n, alpha)
-    ref = math.atan2(wy, wx) if toward_w else math.atan2(dy, dx)
+    F = P.force
+    gx, gy = repulsion(x, y, lx, ly, F, F.power_mode)
+    ref = math.atan2(wy, wx) if P.toward_w else math.atan2(y - ly, x - lx)
     e = _wrap(ref - th)
-    u = _forward_speed(wx, wy, th, min_speed, max_speed)
+    u = _forward_speed(wx, wy, th, P.min_speed, P.max_speed)
     out[0] = u * math.cos(th)
     out[1] = u * math.sin(th)
-    out[2] = g * dx - k * wx
-    out[3] = g * dy - k * wy
-    out[4] = max(-max_turn, min(max_turn, kp * e + ki * integ))
+    out[2] = gx - F.k * wx
+    out[3] = gy - F.k * wy
+    out[4] = max(-P.max_turn, min(P.max_turn, P.heading_kp * e + P.heading_ki * integ))
     out[5] = e
 
 
 @_jit
-def _integrate_robots(state, lpos, lvel, t0, dt, held, next_sample, substeps, period,
-                      A, k, mode, n, alpha, kp, ki, max_turn, min_speed, max_speed, toward_w):
+def _integrate_robots(state, lpos, lvel, t0, dt, held, next_sample, P):
     N, B = state.shape[1], state.shape[2]
+    substeps, period = P.substeps, P.sensing_period
     h = dt / substeps
     s = np.empty(ROBOT_STATE)
     tmp = np.empty(ROBOT_STATE)
@@ -96,44 +110,43 @@ def _integrate_robots(state, lpos, lvel, t0, dt, held, next_sample, substeps, pe
                 for c in range(ROBOT_STATE):
                     s[c] = state[c, i, b]
                 # RK4; with continuous sensing the leader moves within the substep
-                _robot_rhs(s, lx, ly, A, k, mode, n, alpha, kp, ki, max_turn, min_speed, max_speed, toward_w, k1)
+                _robot_rhs(s, lx, ly, P, k1)
                 mx, my = lx, ly
                 if period <= 0.0:
                     mx, my = lx + lvel[0, b] * 0.5 * h, ly + lvel[1, b] * 0.5 * h
                 for c in range(ROBOT_STATE):
                     tmp[c] = s[c] + 0.5 * h * k1[c]
-                _robot_rhs(tmp, mx, my, A, k, mode, n, alpha, kp, ki, max_turn, min_speed, max_speed, toward_w, k2)
+                _robot_rhs(tmp, mx, my, P, k2)
                 for c in range(ROBOT_STATE):
                     tmp[c] = s[c] + 0.5 * h * k2[c]
-                _robot_rhs(tmp, mx, my, A, k, mode, n, alpha, kp, ki, max_turn, min_speed, max_speed, toward_w, k3)
+                _robot_rhs(tmp, mx, my, P, k3)
                 ex, ey = lx, ly
                 if period <= 0.0:
                     ex, ey = lx + lvel[0, b] * h, ly + lvel[1, b] * h
                 for c in range(ROBOT_STATE):
                     tmp[c] = s[c] + h * k3[c]
-                _robot_rhs(tmp, ex, ey, A, k, mode, n, alpha, kp, ki, max_turn, min_speed, max_speed, toward_w, k4)
+                _robot_rhs(tmp, ex, ey, P, k4)
                 for c in range(ROBOT_STATE):
                     state[c, i, b] = s[c] + h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
                 state[4, i, b] = _wrap(state[4, i, b])
 
 
-def robot_args(scenario, kernel_args: KernelParams) -> tuple:
+def robot_args(scenario, kernel_args: KernelParams) -> RobotParams:
     """The robot kernel's parameters: the physics from ``kernel_args``, the robot's from ``scenario``."""
     p = kernel_args
-    A, k, mode, n, alpha = p.A, p.k, p.power_mode, p.power_n, p.alpha
     robot = scenario.robot
-    inf = np.inf
-    return (int(robot.substeps), float(robot.sensing_period), A, k, mode, n, alpha,
-            float(robot.heading_kp), float(robot.heading_ki),
-            inf if robot.max_turn_rate is None else float(robot.max_turn_rate),
-            float(robot.min_speed),
-            inf if robot.max_speed is None else float(robot.max_speed),
-            robot.heading_reference == "desired_velocity")
+    return RobotParams(substeps=int(robot.substeps), sensing_period=float(robot.sensing_period),
+                       force=Force(p.A, p.k, p.power_mode, p.power_n, p.alpha),
+                       heading_kp=float(robot.heading_kp), heading_ki=float(robot.heading_ki),
+                       max_turn=np.inf if robot.max_turn_rate is None else float(robot.max_turn_rate),
+                       min_speed=float(robot.min_speed),
+                       max_speed=np.inf if robot.max_speed is None else float(robot.max_speed),
+                       toward_w=robot.heading_reference == "desired_velocity")
 
 
-def integrate_robots(state, leader_pos, leader_vel, t0, dt, held, next_sample, args) -> None:
+def integrate_robots(state, leader_pos, leader_vel, t0, dt, held, next_sample, args: RobotParams) -> None:
     """Advance robot states ``(6, N, B)`` over one control interval, in place."""
-    _integrate_robots(state, leader_pos, leader_vel, t0, float(dt), held, next_sample, *args)
+    _integrate_robots(state, leader_pos, leader_vel, t0, float(dt), held, next_sample, args)
 
 
 @_jit
@@ -145,8 +158,8 @@ def _velocity_into(state, min_speed, max_speed, out):
             out[1, i, b] = u * math.sin(state[4, i, b])
 
 
-def robot_velocity(state: np.ndarray, args: tuple) -> np.ndarray:
+def robot_velocity(state: np.ndarray, args: RobotParams) -> np.ndarray:
     """The robots' actual velocities ``(2, N, B)``: forward speed along the heading."""
     out = np.empty((2, state.shape[1], state.shape[2]))
-    _velocity_into(state, args[10], args[11], out)
+    _velocity_into(state, args.min_speed, args.max_speed, out)
     return out
