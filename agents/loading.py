@@ -66,7 +66,7 @@ def load_policy(spec: str | PolicySpec, scenario: Scenario, planner: dict | None
         raise ValueError(f"planner options {sorted(planner)} given, but policy spec {spec.text!r} does not plan")
     if spec.kind == "open_loop":
         direction = -1 if spec.direction is None else spec.direction
-        if scenario.n_leaders > 1:
+        if scenario.leader.count > 1:
             return PhasedOpenLoopLeaders(scenario, omega=spec.omega, direction=direction)
         return OpenLoopLeader(scenario, omega=spec.omega, direction=direction)
     if spec.kind == "zero":

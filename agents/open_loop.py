@@ -27,8 +27,8 @@ class OpenLoopLeader:
 
     Args:
         scenario: the task (its T, dt, R, trajectory and speed bound are used).
-        omega: orbit angular frequency [rad / time]; default ``scenario.omega``.
-        phase: the orbit angle ``phi`` at t = 0 [rad]; default ``scenario.leader_start_phase``.
+        omega: orbit angular frequency [rad / time]; default ``scenario.leader.omega``.
+        phase: the orbit angle ``phi`` at t = 0 [rad]; default ``scenario.leader.start_phase``.
         direction: +1 counter-clockwise (eq:MainContr), -1 clockwise (eq:RedSys).
         radius: orbit radius ``rho``; default ``R / cos(omega dt / 2)``, which keeps every chord
             at least R from the target.
@@ -41,9 +41,9 @@ class OpenLoopLeader:
                  direction: int = 1, radius: float | None = None):
         self._actions = open_loop_actions(scenario, omega, phase, direction, radius)  # validates every argument
         self.scenario = scenario
-        self.omega = float(scenario.omega if omega is None else omega)
+        self.omega = float(scenario.leader.omega if omega is None else omega)
         self.direction = int(direction)
-        self.phase = float(scenario.leader_start_phase if phase is None else phase)
+        self.phase = float(scenario.leader.start_phase if phase is None else phase)
         self.radius = orbit_radius(scenario.physics.R, self.omega, scenario.dt) if radius is None else float(radius)
         self._index: PathIndex | None = None  # built by the first predict without a state
 
@@ -86,13 +86,13 @@ class OpenLoopLeader:
     def _path_index(self) -> PathIndex:
         if self._index is None:
             sc = self.scenario
-            if sc.leader_start_phase is None:
+            if sc.leader.start_phase is None:
                 raise ValueError("the env starts the leader at a random phase, so the step cannot be read from "
                                  "the observation; pass the state that predict returns back to it")
             # the env starts the leader on its own orbit and this leader adds its secants from there
-            phi = sc.leader_start_phase
-            start = sc.trajectory.position(np.zeros(1))[:, 0] + orbit_radius(sc.physics.R, sc.omega, sc.dt) * np.array(
-                [math.cos(phi), math.sin(phi)])
+            phi = sc.leader.start_phase
+            rho = orbit_radius(sc.physics.R, sc.leader.omega, sc.dt)
+            start = sc.trajectory.position(np.zeros(1))[:, 0] + rho * np.array([math.cos(phi), math.sin(phi)])
             path = self.leader_position(np.arange(len(self._actions) + 1) * sc.dt)
             self._index = PathIndex(sc, path - path[:, :1] + start[:, None], self._actions)
         return self._index
@@ -112,8 +112,8 @@ class PhasedOpenLoopLeaders:
 
     def __init__(self, scenario: Scenario, omega: float | None = None, phase: float | None = None,
                  direction: int = 1, radius: float | None = None):
-        m = scenario.n_leaders
-        phi = float(scenario.leader_start_phase if phase is None else phase)
+        m = scenario.leader.count
+        phi = float(scenario.leader.start_phase if phase is None else phase)
         self.leaders = [OpenLoopLeader(scenario, omega, phi + 2.0 * np.pi * j / m, direction, radius) for j in range(m)]
 
     @classmethod

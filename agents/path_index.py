@@ -38,7 +38,7 @@ class PathIndex:
         target_velocity = scenario.trajectory.derivative(theta) / scenario.T
         last = np.vstack([np.zeros((1, 2)), actions])  # reset zeroes the last velocity
         self._heads = np.hstack([((positions - target) / scenario.physics.R).T,
-                                 (target_velocity / scenario.leader_max_speed).T, last])
+                                 (target_velocity / scenario.leader.max_speed).T, last])
         self._actions = np.asarray(actions)
         self._tree = cKDTree(self._heads)
 

@@ -31,7 +31,7 @@ def admissible_omegas(scenario, step: float) -> np.ndarray:
     omegas = []
     w = step
     while w * scenario.dt < math.pi:
-        if w * orbit_radius(scenario.physics.R, w, scenario.dt) + target_speed <= scenario.leader_max_speed:
+        if w * orbit_radius(scenario.physics.R, w, scenario.dt) + target_speed <= scenario.leader.max_speed:
             omegas.append(round(w, 6))
         w += step
     return np.array(omegas)
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
                     if res.fraction == 0.0:
                         break  # larger balls do no better (the 4-ball draws are nested in the seed)
     summary = summarize(rows)
-    plot(summary, os.path.join(args.out, "r50_vs_omega.png"), scenario.omega)
+    plot(summary, os.path.join(args.out, "r50_vs_omega.png"), scenario.leader.omega)
     best = max(summary, key=lambda s: s["r50"] or 0.0)
     for s in summary:
         print(f"direction {s['direction']:+d} omega {s['omega']:6.2f}  r50 {s['r50']}")

@@ -310,7 +310,7 @@ def _build(run_dir: str, config: dict, resumed: bool) -> _Run:
             from baselines.warm_start import load_policy_weights
 
             sc = venv.get_attr("scenario")[0]
-            load_policy_weights(model.policy, config["init_from"], sc.n_leaders, sc.n_followers)
+            load_policy_weights(model.policy, config["init_from"], sc.leader.count, sc.n_followers)
     return _Run(run_dir, model, eval_env, n, total, 0 if last is None else last[1], last, eval_episodes,
                 config["checkpoint_every"])
 

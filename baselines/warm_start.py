@@ -41,7 +41,7 @@ def source_layout(source_path: str) -> tuple[int, int]:
 
     kwargs = model_env_kwargs(source_path)
     scenario = make_scenario(kwargs.pop("scenario", "case1"), caller="--init-from", **kwargs)
-    return scenario.n_leaders, scenario.n_followers
+    return scenario.leader.count, scenario.n_followers
 
 
 def load_policy_weights(policy, source_path: str, dst_leaders: int, n_followers: int) -> None:

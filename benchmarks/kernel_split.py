@@ -67,7 +67,7 @@ def split(n_followers: int, num_envs: int = 4096, steps: int = 300, repeats: int
     for k in range(100 + steps):  # past the step-size controller's start-up transient
         if k >= 100 and k % 30 == 0:  # recorded: state, suggested substep, leader, velocity
             vel = np.empty((2, 1, num_envs))
-            vel[:, 0, :] = (np.asarray(leader.action(int(engine.steps[0]))) * sc.leader_max_speed)[:, None]
+            vel[:, 0, :] = (np.asarray(leader.action(int(engine.steps[0]))) * sc.leader.max_speed)[:, None]
             intervals.append((engine.fol.copy(), engine.h.copy(), engine.leader.copy(), vel))
         engine.step(action())
 

@@ -55,7 +55,7 @@ def test_sb3_check_env_has_no_warnings():
 
 def test_default_is_case1():
     sc = gym.make(ENV_ID).unwrapped.scenario
-    assert (sc.name, sc.physics.alpha, sc.omega, sc.n_followers) == ("case1", 10.0, 10.0, 3)
+    assert (sc.name, sc.physics.alpha, sc.leader.omega, sc.n_followers) == ("case1", 10.0, 10.0, 3)
 
 
 def test_same_seed_bit_identical_rollouts():
@@ -104,7 +104,7 @@ def test_out_of_range_action_acts_as_nearest_admissible():
     for big, clipped in [([5.0, -3.0], [1.0, -1.0]), ([0.5, 1e9], [0.5, 1.0])]:
         x, y = a.step(np.array(big)), b.step(np.array(clipped))
         np.testing.assert_array_equal(x[0], y[0])
-        np.testing.assert_array_equal(x[4]["leader_velocity"], np.array(clipped) * a.scenario.leader_max_speed)
+        np.testing.assert_array_equal(x[4]["leader_velocity"], np.array(clipped) * a.scenario.leader.max_speed)
 
 
 @pytest.mark.parametrize("options, match", [
@@ -207,7 +207,7 @@ def test_info_carries_the_physical_state():
     for key in ("t", "followers", "leader", "leader_velocity", "target", "confined", "cost"):
         assert key in info
     assert info["followers"].shape == (3, 4) and info["leader"].shape == (2,)
-    np.testing.assert_allclose(info["leader_velocity"], a * sc.leader_max_speed)
+    np.testing.assert_allclose(info["leader_velocity"], a * sc.leader.max_speed)
     np.testing.assert_allclose(info["t"], sc.dt)
     theta = 2 * np.pi * sc.dt / sc.T
     np.testing.assert_allclose(info["target"], [2 * np.cos(theta), 2 * np.sin(theta)])

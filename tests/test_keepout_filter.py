@@ -111,6 +111,6 @@ def test_a_margin_below_the_open_loops_clearance_leaves_the_phased_leaders_bit_f
 
 
 def test_off_by_default_and_a_margin_must_be_positive():
-    assert make_scenario("case1").keepout_filter is None
+    assert make_scenario("case1").leader.keepout_filter is None
     with pytest.raises(ValueError, match=r"keepout_filter.*\(0\.0, inf\]"):
         make_scenario("case1", keepout_filter=0.0)

@@ -33,7 +33,7 @@ def _run_and_compare(env, actions_fn, n_steps, restart=True, track_closest=False
     for k in range(n_steps):
         action = actions_fn(k, obs)
         leader0 = u.engine.leader[:, 0, 0].copy()
-        velocity = np.clip(action, -1, 1) * sc.leader_max_speed
+        velocity = np.clip(action, -1, 1) * sc.leader.max_speed
         if restart:
             ref = u.engine.fol[:, :, 0].T.copy()
         ref = reference_interval(ref, leader0, velocity, sc.dt, ph)
@@ -74,7 +74,7 @@ def test_whole_case1_trajectory_matches_dop853_at_tight_tolerance():
 def test_forced_close_pass_alpha10(offset):
     """Follower and leader head-on at a relative speed of twice the speed bound, alpha = 10."""
     env = gym.make("confine_env/Confine-v0", n_followers=1, alpha=10.0, dt=0.02)
-    vmax = env.unwrapped.scenario.leader_max_speed
+    vmax = env.unwrapped.scenario.leader.max_speed
     target = np.array([2.0, 0.0])
     follower = [[target[0] + 0.2, target[1] + offset, -vmax, 0.0]]
     env.reset(seed=0, options={"followers": follower, "leader": target + np.array([-1.3, 0.0])})
@@ -85,7 +85,7 @@ def test_forced_close_pass_alpha10(offset):
 
 def test_close_pass_reaches_point_six_R():
     env = gym.make("confine_env/Confine-v0", n_followers=1)
-    vmax = env.unwrapped.scenario.leader_max_speed
+    vmax = env.unwrapped.scenario.leader.max_speed
     env.reset(seed=0, options={"followers": [[2.2, 0.0, -vmax, 0.0]], "leader": [0.7, 0.0]})
     _, closest = _run_and_compare(env, lambda k, obs: np.array([1.0, 0.0]), 12, track_closest=True)
     assert 0.55 < closest < 0.62  # relative speed 2 v_max reaches about 0.6 R at alpha = 10
@@ -137,13 +137,18 @@ def test_consensus_changes_the_dynamics():
     np.testing.assert_array_equal(coupled[:, 2], plain[:, 2])
 
 
-def test_batch_lane_is_bit_identical_to_single_lane():
-    rng = np.random.default_rng(1)
-    B = 37
+def _random_batch(B: int, seed: int):
+    """Followers, leader positions and velocities of ``B`` lanes (3 followers) in ordinary motion."""
+    rng = np.random.default_rng(seed)
     fol = np.ascontiguousarray(rng.uniform(-0.4, 0.4, (4, 3, B)))
     lead = np.ascontiguousarray(rng.uniform(0.8, 1.2, (2, B)))
     vel = np.ascontiguousarray(rng.uniform(-15, 15, (2, B)))
-    args = kernels.kernel_args(Physics(), 3, 1e-10, 1e-10)
+    return fol, lead, vel, kernels.kernel_args(Physics(), 3, 1e-10, 1e-10)
+
+
+def test_batch_lane_is_bit_identical_to_single_lane():
+    B = 37
+    fol, lead, vel, args = _random_batch(B, seed=1)
     batch, h = fol.copy(), np.full(B, 0.02)
     kernels.integrate_interval(batch, lead, vel, 0.02, h, args)
     for b in (0, 5, 36):
@@ -167,17 +172,13 @@ def test_failed_lane_is_left_at_its_start_state():
 def test_orbit_radius_keeps_chord_outside_R():
     env = gym.make("confine_env/Confine-v0")
     sc = env.unwrapped.scenario
-    assert math.isclose(sc.orbit_radius * math.cos(sc.omega * sc.dt / 2), sc.physics.R, rel_tol=1e-8)
-    assert sc.orbit_radius * math.cos(sc.omega * sc.dt / 2) >= sc.physics.R
+    assert math.isclose(sc.orbit_radius * math.cos(sc.leader.omega * sc.dt / 2), sc.physics.R, rel_tol=1e-8)
+    assert sc.orbit_radius * math.cos(sc.leader.omega * sc.dt / 2) >= sc.physics.R
 
 
 def test_threads_are_bit_identical_to_one_thread():
-    rng = np.random.default_rng(7)
     B = 1000
-    fol = np.ascontiguousarray(rng.uniform(-0.4, 0.4, (4, 3, B)))
-    lead = np.ascontiguousarray(rng.uniform(0.8, 1.2, (2, B)))
-    vel = np.ascontiguousarray(rng.uniform(-15, 15, (2, B)))
-    args = kernels.kernel_args(Physics(), 3, 1e-10, 1e-10)
+    fol, lead, vel, args = _random_batch(B, seed=7)
     one, h1 = fol.copy(), np.full(B, 0.02)
     two, h2 = fol.copy(), np.full(B, 0.02)
     s1, n1 = kernels.integrate_interval(one, lead, vel, 0.02, h1, args)

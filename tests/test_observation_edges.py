@@ -29,7 +29,7 @@ def test_values_at_the_bounds_are_kept():
     e = env.engine
     e.target_pos[:, 0] = 0.0
     e.leader[:, 0, 0] = [10.0 * sc.physics.R, -10.0 * sc.physics.R]
-    e.leader_vel[:, 0, 0] = [sc.leader_max_speed, -sc.leader_max_speed]
+    e.leader_vel[:, 0, 0] = [sc.leader.max_speed, -sc.leader.max_speed]
     e.fol[:, 0, 0] = [-10.0 * sc.physics.R, 10.0 * sc.physics.R, 10.0 * sc.velocity_scale, -10.0 * sc.velocity_scale]
     np.testing.assert_array_equal(e.observe()[0, 0, [0, 1, 4, 5, 6, 7, 8, 9]], [10, -10, 1, -1, -10, 10, 10, -10])
 
@@ -37,7 +37,7 @@ def test_values_at_the_bounds_are_kept():
 def _sorted_state(engine, b):
     """Lane b's global state from the engine's raw arrays, followers by decreasing target distance."""
     sc = engine.scenario
-    R, vmax, vscale = sc.physics.R, sc.leader_max_speed, sc.velocity_scale
+    R, vmax, vscale = sc.physics.R, sc.leader.max_speed, sc.velocity_scale
     target, tv = engine.target_pos[:, b], engine.target_vel[:, b]
     out = []
     for j in range(engine.n_leaders):

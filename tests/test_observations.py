@@ -21,7 +21,7 @@ ENV_ID = "confine_env/Confine-v0"
 def _expected(info_followers, leaders, leader_vels, target, target_vel, sc, j=0, sort=False):
     """Agent j's observation from physical quantities: own position minus target / R, target velocity
     / vmax, own velocity / vmax, the others cyclically, then the followers."""
-    R, vmax = sc.physics.R, sc.leader_max_speed
+    R, vmax = sc.physics.R, sc.leader.max_speed
     vscale = R * math.sqrt(sc.physics.A * (sc.physics.alpha - 1.0)) / R**sc.physics.alpha
     m = len(leaders)
     clip = np.clip
@@ -69,7 +69,7 @@ def test_single_env_observation_entry_by_entry(name, kw, encoding):
     np.testing.assert_allclose(obs, want, rtol=2e-6, atol=1e-6)
     action = np.array([0.6, -0.3])
     obs, *_, info = env.step(action)
-    want = _expected(info["followers"], info["leader"][None], (action * sc.leader_max_speed)[None], info["target"],
+    want = _expected(info["followers"], info["leader"][None], (action * sc.leader.max_speed)[None], info["target"],
                      _target_velocity(sc, info["t"]), sc, sort=encoding == "sorted")
     assert np.abs(want[6:]).max() > 0.05  # the follower entries are really exercised
     assert np.abs(want[2:4]).max() > 1e-4 and np.abs(obs[8:10]).max() > 0.05  # moving target, moving followers
@@ -83,7 +83,7 @@ def test_vector_env_lanes_are_the_single_env_observation():
     obs, *_, info = venv.step(actions)
     sc = venv.scenario
     for b in range(3):
-        want = _expected(info["followers"][b], info["leader"][b][None], (actions[b] * sc.leader_max_speed)[None],
+        want = _expected(info["followers"][b], info["leader"][b][None], (actions[b] * sc.leader.max_speed)[None],
                          info["target"][b], _target_velocity(sc, info["t"][b]), sc)
         np.testing.assert_allclose(obs[b], want, rtol=2e-6, atol=1e-6)
 
@@ -98,13 +98,13 @@ def test_multi_leader_observations_and_state_entry_by_entry():
     acts = {"leader_0": np.array([0.5, 0.0]), "leader_1": np.array([0.0, -0.7]), "leader_2": np.array([0.9, 0.9])}
     obs, _, _, _, infos = env.step(acts)
     info = infos["leader_0"]
-    vels = np.array([acts[a] for a in env.possible_agents]) * sc.leader_max_speed
+    vels = np.array([acts[a] for a in env.possible_agents]) * sc.leader.max_speed
     tv = _target_velocity(sc, info["t"])
     for j, agent in enumerate(env.possible_agents):
         want = _expected(info["followers"], info["leader"], vels, info["target"], tv, sc, j=j)
         np.testing.assert_allclose(obs[agent], want, rtol=2e-6, atol=1e-6)
         assert obs[agent].shape == env.observation_space(agent).shape
-    R, vmax = sc.physics.R, sc.leader_max_speed
+    R, vmax = sc.physics.R, sc.leader.max_speed
     want_state = np.concatenate([np.column_stack([(info["leader"] - info["target"]) / R, vels / vmax]).ravel(),
                                  tv / vmax, _expected(info["followers"], info["leader"][:1], vels[:1], info["target"],
                                                       tv, sc)[6:]])
@@ -127,8 +127,8 @@ def _force_extremes(engine, rng):
     engine.fol[0:2, :, :] = pos.T[:, :, None]
     engine.fol[2:4, :, :] = vel.T[:, :, None]
     engine.leader[...] = 40 * R
-    engine.target_vel[...] = 1e3 * sc.leader_max_speed
-    engine.leader_vel[...] = -5 * sc.leader_max_speed  # beyond the action box: clipped to 1
+    engine.target_vel[...] = 1e3 * sc.leader.max_speed
+    engine.leader_vel[...] = -5 * sc.leader.max_speed  # beyond the action box: clipped to 1
 
 
 def test_every_entry_is_clipped_to_its_declared_bound_in_all_three_envs():

@@ -26,7 +26,7 @@ def test_leader_is_on_the_closed_form_path_at_every_instant(scenario, direction)
         _, _, term, trunc, info = env.step(leader.action(k))
         # the paper's closed form, written independently of the agent
         t = (k + 1) * sc.dt
-        a = direction * sc.omega * t
+        a = direction * sc.leader.omega * t
         g = sc.trajectory.position(np.array([t / sc.T]))[:, 0]
         want = g + sc.orbit_radius * np.array([math.cos(a), math.sin(a)])
         worst = max(worst, float(np.max(np.abs(info["leader"] - want))) / R)
@@ -112,7 +112,7 @@ def test_residual_correction_is_added_and_clipped():
     base = OpenLoopLeader.from_env(resid, direction=1).action(0)
     resid.reset(seed=0)
     *_, info = resid.step(np.array([3.0, -0.2]))
-    want = np.clip(base + 0.5 * np.array([1.0, -0.2]), -1, 1) * resid.scenario.leader_max_speed
+    want = np.clip(base + 0.5 * np.array([1.0, -0.2]), -1, 1) * resid.scenario.leader.max_speed
     np.testing.assert_allclose(info["leader_velocity"], want, rtol=1e-12)
     with pytest.raises(ValueError, match="residual"):
         gym.make(ENV_ID, residual=2)
@@ -209,7 +209,7 @@ def test_open_loop_actions_validate_omega_and_radius():
     sc = make_scenario("case1", horizon=1.0)
     g = sc.trajectory.position(np.arange(sc.max_steps + 1) * sc.dt / sc.T)
     np.testing.assert_allclose(open_loop_actions(sc, omega=0.0, phase=0.0),
-                               np.diff(g, axis=1).T / sc.dt / sc.leader_max_speed, rtol=1e-9, atol=1e-12)
+                               np.diff(g, axis=1).T / sc.dt / sc.leader.max_speed, rtol=1e-9, atol=1e-12)
     assert np.abs(open_loop_actions(sc, omega=1e-3, phase=0.0)).max() > 0
     for omega in (-1e-9, -1.0, float("nan"), float("inf"), math.pi / sc.dt, 2 * math.pi / sc.dt):
         with pytest.raises(ValueError, match="omega must be in"):
@@ -217,7 +217,7 @@ def test_open_loop_actions_validate_omega_and_radius():
     for radius in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(ValueError, match="radius must be a finite number > 0"):
             open_loop_actions(sc, phase=0.0, radius=radius)
-    target = np.diff(g, axis=1).T / sc.dt / sc.leader_max_speed  # the orbit's part scales with the radius
+    target = np.diff(g, axis=1).T / sc.dt / sc.leader.max_speed  # the orbit's part scales with the radius
     np.testing.assert_allclose(open_loop_actions(sc, phase=0.0, radius=1e-3) - target,
                                (open_loop_actions(sc, phase=0.0, radius=2e-3) - target) / 2, rtol=1e-7, atol=1e-12)
 
@@ -253,11 +253,11 @@ def test_residual_mode_applies_the_open_loop_on_a_one_step_episode():
     engine.reset(np.zeros(1, dtype=np.int64), [np.random.default_rng(0)])
     engine.step(np.zeros((1, 2)))
     base = open_loop_actions(sc, phase=0.0, direction=-1)[0]
-    np.testing.assert_allclose(engine.leader_vel[:, 0, 0], base * sc.leader_max_speed, rtol=1e-12)
+    np.testing.assert_allclose(engine.leader_vel[:, 0, 0], base * sc.leader.max_speed, rtol=1e-12)
     assert np.abs(base).max() > 0.1
     strong = BatchEngine(make_scenario("case1", residual=-1, horizon=0.02, residual_scale=2.0), 1)
     for sign in (1.0, -1.0):  # base +- 2 leaves the box in both components: clipped to the bound
         strong.reset(np.zeros(1, dtype=np.int64), [np.random.default_rng(0)])
         strong.step(np.full((1, 2), sign))
         assert np.abs(base + 2.0 * sign).min() > 1.0
-        np.testing.assert_allclose(strong.leader_vel[:, 0, 0], np.full(2, sign * sc.leader_max_speed), rtol=1e-12)
+        np.testing.assert_allclose(strong.leader_vel[:, 0, 0], np.full(2, sign * sc.leader.max_speed), rtol=1e-12)

@@ -11,7 +11,7 @@ import pytest
 
 import confine_env.core.scenarios as scenarios_module
 from confine_env import make_scenario, scenario_names
-from confine_env.core.params import Integrator, Physics, RewardOptions, Robot, Scenario, as_finite
+from confine_env.core.params import Integrator, Leader, Physics, RewardOptions, Robot, Scenario, as_finite
 from confine_env.core.scenarios import ROBOTS, flat_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,7 +52,7 @@ def test_flat_keywords_are_the_fields_of_the_groups():
 
 
 def test_dataclass_docstrings_name_every_field():
-    for cls in (Physics, Scenario, Integrator, RewardOptions, Robot):
+    for cls in (Physics, Scenario, Leader, Integrator, RewardOptions, Robot):
         for field in cls.__dataclass_fields__:
             assert re.search(rf"^\s+{field}:", cls.__doc__, re.M), (cls.__name__, field)
 
@@ -80,8 +80,8 @@ def test_paper_leader_fits_default_speed_bounds_with_margin():
 
         th = np.linspace(0, 1, 2001)
         target_speed = np.max(np.linalg.norm(sc.trajectory.derivative(th), axis=0)) / sc.T
-        need = sc.omega * sc.orbit_radius + target_speed
-        assert 1.3 * need < sc.leader_max_speed < 2.0 * need, name
+        need = sc.leader.omega * sc.orbit_radius + target_speed
+        assert 1.3 * need < sc.leader.max_speed < 2.0 * need, name
 
 
 def test_laplacian():

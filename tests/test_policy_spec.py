@@ -83,7 +83,7 @@ def test_wrapping_kinds_parse_their_base(monkeypatch):
 def test_load_policy_builds_each_kind():
     sc = make_scenario("case1")
     cw = load_policy("open_loop", sc)
-    assert isinstance(cw, OpenLoopLeader) and cw.direction == -1 and cw.omega == sc.omega
+    assert isinstance(cw, OpenLoopLeader) and cw.direction == -1 and cw.omega == sc.leader.omega
     fast = load_policy("open_loop:ccw:12", sc)
     assert fast.direction == 1 and fast.omega == 12.0
     assert isinstance(load_policy("zero", sc), ZeroLeader)

@@ -21,7 +21,7 @@ def _expected_obs(env, info, sort):
     leader velocity)."""
     sc = env.scenario
     p = sc.physics
-    R, vmax, vscale = p.R, sc.leader_max_speed, p.R * np.sqrt(p.A * (p.alpha - 1.0)) / p.R**p.alpha
+    R, vmax, vscale = p.R, sc.leader.max_speed, p.R * np.sqrt(p.A * (p.alpha - 1.0)) / p.R**p.alpha
     eps = 1e-6
     g = sc.trajectory.position
     tv = (g(np.array([(info["t"] + eps) / sc.T])) - g(np.array([(info["t"] - eps) / sc.T])))[:, 0] / (2 * eps)
@@ -55,7 +55,7 @@ def test_any_finite_actions_act_clipped_and_obs_and_reward_follow_the_state(alph
     sort = encoding == "sorted"
     obs, info = env.reset(seed=seed)
     np.testing.assert_allclose(obs, _expected_obs(env, info, sort), rtol=2e-6, atol=2e-6)
-    vmax = env.scenario.leader_max_speed
+    vmax = env.scenario.leader.max_speed
     for a in seq:
         a = np.array(a, dtype=np.float32)
         obs, r, term, trunc, info = env.step(a)

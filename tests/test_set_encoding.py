@@ -20,7 +20,7 @@ ENV_ID = "confine_env/Confine-v0"
 def _expected_set(followers, leader, leader_vel, target, target_vel, sc, slots):
     """The set observation from physical quantities, written out here: own position, target and
     own velocity, then per slot (x, y, vx, vy, present) in label order, zeros for padding."""
-    R, vmax = sc.physics.R, sc.leader_max_speed
+    R, vmax = sc.physics.R, sc.leader.max_speed
     vscale = R * math.sqrt(sc.physics.A * (sc.physics.alpha - 1.0)) / R**sc.physics.alpha
     clip = np.clip
     out = [*clip((leader - target) / R, -10, 10), *clip(target_vel / vmax, -10, 10), *clip(leader_vel / vmax, -1, 1)]
@@ -48,7 +48,7 @@ def test_set_observation_entry_by_entry(name, n, slots):
     t = info["t"]
     target_vel = (sc.trajectory.position(np.array([(t + 1e-6) / sc.T])) -
                   sc.trajectory.position(np.array([(t - 1e-6) / sc.T])))[:, 0] / 2e-6
-    want = _expected_set(info["followers"], info["leader"], action * sc.leader_max_speed, info["target"],
+    want = _expected_set(info["followers"], info["leader"], action * sc.leader.max_speed, info["target"],
                          target_vel, sc, slots)
     assert np.abs(want[6:]).max() > 0.05
     np.testing.assert_allclose(obs, want, rtol=2e-6, atol=1e-6)
@@ -64,7 +64,7 @@ def test_set_slots_clip_each_entry_on_both_sides_and_leave_padding_zero(n_leader
     from confine_env.core.observations import encode_agents_into, observation_scales
 
     sc = make_scenario("pheeno", n_followers=3)
-    slots, R, vs, vmax = 5, sc.physics.R, sc.velocity_scale, sc.leader_max_speed
+    slots, R, vs, vmax = 5, sc.physics.R, sc.velocity_scale, sc.leader.max_speed
     scales = observation_scales(sc, "set", slots)
     target = np.array([[0.3, -0.2], [0.1, 0.4]])  # (2, B)
     big = np.array([[15.0, -12.0, 25.0, -30.0], [-40.0, 11.0, -10.5, 12.0], [0.2, 0.1, -0.3, 0.25]])

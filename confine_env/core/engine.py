@@ -64,9 +64,10 @@ def reason_name(code: int) -> str:
     return TERMINATION_REASONS[int(code)]
 
 
-def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
-    """The action as float64 of ``shape``; ``ValueError`` if its shape is wrong or it is not finite."""
-    return as_finite(action, shape, "action")
+def check_action(action, shape: tuple[int, ...], name: str = "action") -> np.ndarray:
+    """The action as float64 of ``shape``; ``ValueError`` naming ``name`` if its shape is wrong or it
+    is not finite. Every env checks its actions here."""
+    return as_finite(action, shape, name)
 
 
 @dataclass
@@ -150,7 +151,7 @@ class BatchEngine:
         self.max_followers = max_followers
         self.num_envs = b = int(num_envs)
         self.n_followers = n = scenario.n_followers
-        self.n_leaders = m = scenario.n_leaders
+        self.n_leaders = m = scenario.leader.count
         scales = observation_scales(scenario, encoding, max_followers)
         self.obs_size = observation_size(n, m, scales.slots)
         self.state_size = state_size(n, m)
@@ -186,12 +187,13 @@ class BatchEngine:
             self.robot_next_sample = np.zeros(b)
         self._entry_points = {}  # call site -> compiled code for this engine's argument types (_compiled)
         self._base_actions = np.zeros((0, m, 2))
-        if scenario.residual is not None:
+        if scenario.leader.residual is not None:
             from confine_env.core.open_loop_path import open_loop_actions
 
             # the phased open-loop leaders (leader j at phase phi + 2 pi j / M): (steps, M, 2)
-            phases = scenario.leader_start_phase + 2.0 * math.pi * np.arange(m) / m
-            self._base_actions = np.stack([open_loop_actions(scenario, phase=float(p), direction=scenario.residual)
+            phases = scenario.leader.start_phase + 2.0 * math.pi * np.arange(m) / m
+            direction = scenario.leader.residual
+            self._base_actions = np.stack([open_loop_actions(scenario, phase=float(p), direction=direction)
                                            for p in phases], axis=1)
 
     # Everything that makes up an episode's state, lane last (arrays) or lane-indexed (vectors):
@@ -254,8 +256,8 @@ class BatchEngine:
         check_range("options['init_radius']", radius, 0.0, None)
         center = sc.trajectory.position(np.zeros(1))[:, 0]
         followers = sample_followers(rngs, self.n_followers, float(radius), center)
-        phase = np.full(len(rngs), 0.0 if sc.leader_start_phase is None else sc.leader_start_phase)
-        if sc.leader_start_phase is None:
+        phase = np.full(len(rngs), 0.0 if sc.leader.start_phase is None else sc.leader.start_phase)
+        if sc.leader.start_phase is None:
             phase = np.array([rng.uniform(0.0, 2.0 * math.pi) for rng in rngs])
         phases = phase[:, None] + 2.0 * math.pi * np.arange(self.n_leaders) / self.n_leaders  # (K, M)
         leaders = center + sc.orbit_radius * np.stack([np.cos(phases), np.sin(phases)], axis=2)
@@ -317,17 +319,17 @@ class BatchEngine:
         sc = self.scenario
         b, m = self.num_envs, self.n_leaders
         vel = np.empty((2, m, b))
-        _leader_velocity(np.asarray(action).reshape(b, m, 2), self._base_actions, self.steps, sc.residual_scale,
-                         sc.leader_max_speed, vel)
+        _leader_velocity(np.asarray(action).reshape(b, m, 2), self._base_actions, self.steps, sc.leader.residual_scale,
+                         sc.leader.max_speed, vel)
         pre_pos = pre_vel = self.target_pos  # unused by _advance unless the target is a Python trajectory
-        if self._python_target or sc.keepout_filter is not None:  # the target at the step's end, evaluated once
+        if self._python_target or sc.leader.keepout_filter is not None:  # the target at the step's end, evaluated once
             theta = (self.t + sc.dt) / sc.T
             pre_pos = np.ascontiguousarray(sc.trajectory.position(theta), dtype=np.float64)
             if self._python_target:
                 pre_vel = np.ascontiguousarray(sc.trajectory.derivative(theta), dtype=np.float64)
-        if sc.keepout_filter is not None:
-            filter_keepout(vel, self.leader, self.target_pos, pre_pos, sc.dt, (1.0 + sc.keepout_filter) * sc.physics.R,
-                           sc.leader_max_speed)
+        if sc.leader.keepout_filter is not None:
+            keepout = (1.0 + sc.leader.keepout_filter) * sc.physics.R
+            filter_keepout(vel, self.leader, self.target_pos, pre_pos, sc.dt, keepout, sc.leader.max_speed)
         res = StepResult(np.empty((b, m, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
                          np.empty(b, dtype=bool), self.cost, self.reason, self.leader_distance, self.leader_cost)
         status = np.zeros(b, dtype=np.int8)

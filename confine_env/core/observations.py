@@ -105,7 +105,7 @@ def observation_scales(scenario, encoding: str = "plain", max_followers: int | N
     """The encoders' constants for ``scenario``; ``max_followers`` (set encoding only, default N)
     is the number of follower slots."""
     slots = check_encoding(encoding, scenario.n_followers, max_followers)
-    return ObservationScales(1.0 / scenario.physics.R, 1.0 / scenario.leader_max_speed,
+    return ObservationScales(1.0 / scenario.physics.R, 1.0 / scenario.leader.max_speed,
                              1.0 / scenario.velocity_scale, encoding == "sorted", slots)
 
 

@@ -39,11 +39,11 @@ def open_loop_actions(scenario: Scenario, omega: float | None = None, phase: flo
     """
     if direction not in (1, -1):
         raise ValueError(f"direction must be +1 (counter-clockwise) or -1 (clockwise), got {direction!r}")
-    omega = float(scenario.omega if omega is None else omega)
+    omega = float(scenario.leader.omega if omega is None else omega)
     if not (math.isfinite(omega) and 0 <= omega < math.pi / scenario.dt):
         raise ValueError(f"omega must be in [0, pi / dt) = [0, {math.pi / scenario.dt:.4g}), got {omega!r}")
     if phase is None:
-        phase = scenario.leader_start_phase
+        phase = scenario.leader.start_phase
     if phase is None:
         raise ValueError("phase is required when the scenario's leader_start_phase is random (None)")
     radius = orbit_radius(scenario.physics.R, omega, scenario.dt) if radius is None else float(radius)
@@ -51,12 +51,12 @@ def open_loop_actions(scenario: Scenario, omega: float | None = None, phase: flo
         raise ValueError(f"radius must be a finite number > 0, got {radius!r}")
     k = np.arange(scenario.max_steps + 1)
     path = open_loop_path(scenario, k * scenario.dt, omega, float(phase), direction, radius)
-    actions = (np.diff(path, axis=1) / scenario.dt).T / scenario.leader_max_speed
+    actions = (np.diff(path, axis=1) / scenario.dt).T / scenario.leader.max_speed
     worst = float(np.max(np.abs(actions)))
     if worst > 1.0 + 1e-12:
         raise ValueError(
             f"the open-loop leader (omega={omega}, radius={radius:.6g}) needs a velocity component of "
-            f"{worst * scenario.leader_max_speed:.4g}, above leader_max_speed={scenario.leader_max_speed}; "
+            f"{worst * scenario.leader.max_speed:.4g}, above leader_max_speed={scenario.leader.max_speed}; "
             "raise leader_max_speed or lower omega"
         )
     return np.clip(actions, -1.0, 1.0)

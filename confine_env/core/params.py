@@ -1,8 +1,10 @@
 """Frozen parameter dataclasses. Every parameter of the project is defined here, once.
 
-A :class:`Scenario` groups them by meaning: :class:`Physics` (eq:MainSys and the Remark), the
-timing and the leader, :class:`RewardOptions` (reward and episode end), :class:`Integrator`
-(error control) and :class:`Robot` (the experiment's robot, or ``None`` for the point mass).
+A :class:`Scenario` is the task itself (the target path, the timing, the followers' number and
+initial ball) with its parts grouped by meaning: :class:`Physics` (eq:MainSys and the Remark),
+:class:`Leader` (speed bound, open-loop orbit, residual mode, keep-out filter, number of leaders),
+:class:`RewardOptions` (reward and episode end), :class:`Integrator` (error control) and
+:class:`Robot` (the experiment's robot, or ``None`` for the point mass).
 Every field is also a flat keyword of ``gym.make`` and :func:`confine_env.core.scenarios.make_scenario`.
 The table of defaults for each named preset lives in :mod:`confine_env.core.scenarios` (and is copied
 into the docs); ``tests/test_params.py`` keeps both tables equal to these dataclasses.
@@ -17,8 +19,8 @@ import numpy as np
 
 from confine_env.core.trajectories import Circle, Trajectory
 
-__all__ = ["Physics", "Integrator", "RewardOptions", "Robot", "Scenario", "GRAPH_NAMES", "check_range", "as_finite",
-           "named_graph", "orbit_radius"]
+__all__ = ["Physics", "Integrator", "Leader", "RewardOptions", "Robot", "Scenario", "GRAPH_NAMES", "check_range",
+           "as_finite", "named_graph", "orbit_radius"]
 
 
 def check_range(name: str, value, low=None, high=None, *, low_open=False, high_open=False,
@@ -293,6 +295,47 @@ class Robot:
 
 
 @dataclass(frozen=True)
+class Leader:
+    """The leader: its speed bound, the paper's open-loop orbit, and how its controller is built.
+
+    Each field is also a flat keyword of ``gym.make`` and
+    :func:`~confine_env.core.scenarios.make_scenario` (the name in brackets where it differs).
+
+    Attributes:
+        max_speed: (``leader_max_speed``) the leader's speed bound; the action is ``u / max_speed``
+            [length / time].
+        start_phase: (``leader_start_phase``) angle ``phi`` of the leader on its orbit circle about
+            gamma(0) at reset [rad]; ``None`` draws it uniformly.
+        count: (``n_leaders``) number of leaders ``M``; every follower feels the sum of their
+            repulsions. The single-agent env needs 1; the PettingZoo env takes more (in residual
+            mode each leader corrects its own phased open-loop leader, phase ``phi + 2 pi j / M``).
+    """
+
+    omega: float = 10.0
+    max_speed: float = 15.0
+    start_phase: float | None = 0.0
+    residual: int | None = None
+    residual_scale: float = 1.0
+    keepout_filter: float | None = None
+    count: int = 1
+
+    def __post_init__(self) -> None:  # errors name the flat keyword a user types
+        check_range("omega", self.omega, 0.0, None)
+        check_range("leader_max_speed", self.max_speed, 0.0, None, low_open=True)
+        if self.start_phase is not None:
+            check_range("leader_start_phase", self.start_phase)
+        if self.residual not in (None, 1, -1):
+            raise ValueError(f"residual must be None, +1 or -1 (open-loop orbit direction), got {self.residual!r}")
+        if self.residual is not None and self.start_phase is None:
+            raise ValueError("residual mode needs a fixed leader_start_phase (the open-loop path starts there)")
+        check_range("residual_scale", self.residual_scale, 0.0, None)
+        if self.keepout_filter is not None:
+            check_range("keepout_filter", self.keepout_filter, 0.0, None, low_open=True)
+        check_range("n_leaders", self.count, 1, 64, integer=True)
+        object.__setattr__(self, "count", int(self.count))
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A complete task: physics, target trajectory, timing, the leader, reward and integrator.
 
@@ -301,30 +344,12 @@ class Scenario:
         physics: the follower dynamics (:class:`Physics`).
         trajectory: target trajectory ``gamma(theta)``, ``theta = t / T``.
         T: duration ``T`` over which gamma is traversed [time]; ``delta = 1 / T`` in eq:MainContr.
-        omega: angular frequency ``omega`` of the paper's open-loop leader, eq:MainContr [rad / time].
         dt: control interval: the leader's velocity is held over it [time].
         horizon: episode length [time]; ``None`` means ``T``.
         n_followers: number of followers ``N``.
         init_radius: radius ``r`` of the 4-ball ``|(x - gamma_x(0), y - gamma_y(0), v_x, v_y)| <= r``
             from which followers start (docs: notes on the paper, erratum 5) [length, length / time].
-        leader_max_speed: the leader's speed bound; the action is ``u / leader_max_speed``
-            [length / time].
-        leader_start_phase: angle of the leader on its orbit circle about gamma(0) at reset [rad];
-            ``None`` draws it uniformly.
-        residual: residual mode: ``None`` (off), ``+1`` or ``-1``. When set, the applied action is
-            ``clip(a_ol + residual_scale * clip(a, -1, 1), -1, 1)``, with ``a_ol`` the paper's
-            open-loop leader in that orbit direction (``omega``, ``leader_start_phase``): the
-            policy learns a correction to the paper's controller, within the same speed bound.
-        residual_scale: weight of the policy's action in residual mode [-].
-        keepout_filter: ``None`` (off) or a margin ``m > 0`` [-]: a safety filter that cuts the
-            inward part of each leader's velocity relative to the target (pushing it outward
-            where the speed bound binds) just enough that its closest approach in the step stays
-            ``>= min((1 + m) R, its distance now)`` (:mod:`confine_env.core.keepout_filter`); part of
-            the leader's controller, applied after residual mode and the speed bound, and
-            clipped to the bound again.
-        n_leaders: number of leaders ``M``; every follower feels the sum of their repulsions. The
-            single-agent env needs 1; the PettingZoo env takes more (in residual mode each leader
-            corrects its own phased open-loop leader, phase ``phi + 2 pi j / M``).
+        leader: the leader (:class:`Leader`).
         reward: reward weights and episode-end rules (:class:`RewardOptions`).
         integrator: the integrator's error control (:class:`Integrator`).
         robot: ``None`` for the point-mass follower of eq:MainSys, or the differential-drive robot
@@ -335,59 +360,37 @@ class Scenario:
     physics: Physics = field(default_factory=Physics)
     trajectory: Trajectory = field(default_factory=lambda: Circle(radius=2.0, turns=1.0))
     T: float = 40.0 * math.pi
-    omega: float = 10.0
     dt: float = 0.02
     horizon: float | None = None
     n_followers: int = 3
     init_radius: float = 0.125
-    leader_max_speed: float = 15.0
-    leader_start_phase: float | None = 0.0
-    residual: int | None = None
-    residual_scale: float = 1.0
-    keepout_filter: float | None = None
-    n_leaders: int = 1
+    leader: Leader = field(default_factory=Leader)
     reward: RewardOptions = field(default_factory=RewardOptions)
     integrator: Integrator = field(default_factory=Integrator)
     robot: Robot | None = None
 
     def __post_init__(self) -> None:
-        for name, cls in (("physics", Physics), ("trajectory", Trajectory), ("reward", RewardOptions),
-                          ("integrator", Integrator)):
+        for name, cls in (("physics", Physics), ("trajectory", Trajectory), ("leader", Leader),
+                          ("reward", RewardOptions), ("integrator", Integrator)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__module__}.{cls.__name__}, "
                                  f"got {type(getattr(self, name)).__name__}")
         if self.robot is not None and not isinstance(self.robot, Robot):
             raise ValueError(f"robot must be None or a confine_env.core.params.Robot, got {type(self.robot).__name__}")
         check_range("T", self.T, 0.0, None, low_open=True)
-        check_range("omega", self.omega, 0.0, None)
         check_range("dt", self.dt, 0.0, 10.0 * self.T, low_open=True)
-        if self.omega * self.dt >= math.pi:
+        if self.leader.omega * self.dt >= math.pi:
             raise ValueError(
-                f"omega * dt must be < pi so that the orbit is resolved, got omega={self.omega}, dt={self.dt}"
+                f"omega * dt must be < pi so that the orbit is resolved, got omega={self.leader.omega}, dt={self.dt}"
             )
         if self.horizon is not None:
             check_range("horizon", self.horizon, 0.0, None, low_open=True)
         check_range("n_followers", self.n_followers, 1, 10_000, integer=True)
         object.__setattr__(self, "n_followers", int(self.n_followers))
         check_range("init_radius", self.init_radius, 0.0, None)
-        check_range("leader_max_speed", self.leader_max_speed, 0.0, None, low_open=True)
-        if self.leader_start_phase is not None:
-            check_range("leader_start_phase", self.leader_start_phase)
-        self._check_leaders()
-        self.physics.laplacian(self.n_followers)  # validates graph indices
-
-    def _check_leaders(self) -> None:
-        if self.residual not in (None, 1, -1):
-            raise ValueError(f"residual must be None, +1 or -1 (open-loop orbit direction), got {self.residual!r}")
-        if self.residual is not None and self.leader_start_phase is None:
-            raise ValueError("residual mode needs a fixed leader_start_phase (the open-loop path starts there)")
-        check_range("residual_scale", self.residual_scale, 0.0, None)
-        if self.keepout_filter is not None:
-            check_range("keepout_filter", self.keepout_filter, 0.0, None, low_open=True)
-        check_range("n_leaders", self.n_leaders, 1, 64, integer=True)
-        object.__setattr__(self, "n_leaders", int(self.n_leaders))
-        if self.n_leaders > 1 and self.robot is not None:
+        if self.leader.count > 1 and self.robot is not None:
             raise ValueError("n_leaders > 1 needs follower_model='point' (the robot model has one leader)")
+        self.physics.laplacian(self.n_followers)  # validates graph indices
 
     @property
     def follower_model(self) -> str:
@@ -407,7 +410,7 @@ class Scenario:
     @property
     def orbit_radius(self) -> float:
         """The open-loop leader's orbit radius at the scenario's ``omega`` (:func:`orbit_radius`)."""
-        return orbit_radius(self.physics.R, self.omega, self.dt)
+        return orbit_radius(self.physics.R, self.leader.omega, self.dt)
 
     @property
     def escape_radius(self) -> float:

@@ -57,7 +57,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 
-from confine_env.core.params import Integrator, Physics, RewardOptions, Robot, Scenario
+from confine_env.core.params import Integrator, Leader, Physics, RewardOptions, Robot, Scenario
 from confine_env.core.trajectories import Case2Curve, Circle, FunctionTrajectory, Trajectory
 
 __all__ = ["SCENARIOS", "ROBOTS", "make_scenario", "scenario_names", "flat_parameters", "FOLLOWER_MODELS"]
@@ -65,13 +65,18 @@ __all__ = ["SCENARIOS", "ROBOTS", "make_scenario", "scenario_names", "flat_param
 FOLLOWER_MODELS = ("point", "unicycle")
 _ROBOT_PREFIX = "robot_"
 # flat keyword -> (sub-dataclass field of Scenario, its field name)
+# the leader's flat keywords: its fields, named as a user of the env types them
+LEADER_KEYWORDS = {"omega": "omega", "leader_max_speed": "max_speed", "leader_start_phase": "start_phase",
+                   "residual": "residual", "residual_scale": "residual_scale", "keepout_filter": "keepout_filter",
+                   "n_leaders": "count"}
 _GROUPED: dict[str, tuple[str, str]] = {
     **{f.name: ("physics", f.name) for f in dataclasses.fields(Physics)},
+    **{key: ("leader", name) for key, name in LEADER_KEYWORDS.items()},
     **{f.name: ("integrator", f.name) for f in dataclasses.fields(Integrator)},
     **{f.name: ("reward", f.name) for f in dataclasses.fields(RewardOptions)},
     **{_ROBOT_PREFIX + f.name: ("robot", f.name) for f in dataclasses.fields(Robot)},
 }
-_GROUPS = {"physics": Physics, "integrator": Integrator, "reward": RewardOptions, "robot": Robot}
+_GROUPS = {"physics": Physics, "leader": Leader, "integrator": Integrator, "reward": RewardOptions, "robot": Robot}
 _TOP_LEVEL = frozenset(f.name for f in dataclasses.fields(Scenario))
 ACCEPTED = tuple(sorted(_TOP_LEVEL | set(_GROUPED) | {"follower_model"}))
 
@@ -82,11 +87,10 @@ def _case1() -> Scenario:
         physics=Physics(A=1.0, k=0.05, alpha=10.0, R=1.0),
         trajectory=Circle(radius=2.0, turns=1.0),
         T=40.0 * math.pi,
-        omega=10.0,
         dt=0.02,
         n_followers=3,
         init_radius=0.125,
-        leader_max_speed=15.0,
+        leader=Leader(omega=10.0, max_speed=15.0),
     )
 
 
@@ -96,11 +100,10 @@ def _case2() -> Scenario:
         physics=Physics(A=1.0, k=0.03, alpha=5.0, R=1.0),
         trajectory=Case2Curve(amplitude=10.0, turns=2.0),
         T=80.0 * math.pi,
-        omega=20.0,
         dt=0.01,
         n_followers=3,
         init_radius=0.5,
-        leader_max_speed=30.0,
+        leader=Leader(omega=20.0, max_speed=30.0),
     )
 
 
@@ -111,11 +114,10 @@ def _pheeno() -> Scenario:
         physics=Physics(A=r_l ** (2 * alpha - 1), k=1.0, alpha=alpha, R=r_l),
         trajectory=Circle(radius=67.0, turns=1.0),
         T=2.0 * math.pi / 0.02,
-        omega=2.0,
         dt=0.1,
         n_followers=1,
         init_radius=10.0,
-        leader_max_speed=120.0,
+        leader=Leader(omega=2.0, max_speed=120.0),
     )
 
 
@@ -166,6 +168,7 @@ def make_scenario(scenario: str | Scenario = "case1", *, caller: str = "make_sce
 
     Overrides are flat keywords: any field of :class:`~confine_env.core.params.Scenario`, of
     :class:`~confine_env.core.params.Physics` (``A``, ``alpha``, ``graph``, ...), of
+    :class:`~confine_env.core.params.Leader` (``omega``, ``leader_max_speed``, ``n_leaders``, ...), of
     :class:`~confine_env.core.params.Integrator` (``rtol``, ``atol``, ``max_substeps``), of
     :class:`~confine_env.core.params.RewardOptions` (``tracking_penalty``, ...), ``robot_`` plus a field
     of :class:`~confine_env.core.params.Robot` (``robot_heading_kp``), or ``follower_model``

@@ -12,9 +12,9 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from confine_env.core.engine import BatchEngine, action_space
+from confine_env.core.engine import BatchEngine, action_space, check_action
 from confine_env.core.observations import state_space
-from confine_env.core.params import as_finite, check_range
+from confine_env.core.params import check_range
 from confine_env.core.scenarios import make_scenario
 from confine_env.envs.rendering import RenderingMixin
 
@@ -40,7 +40,7 @@ class MultiLeaderEnv(RenderingMixin, ParallelEnv):
         self.engine = BatchEngine(self.scenario, 1)
         self.render_mode = render_mode
         self.max_cycles = None if max_cycles is None else int(max_cycles)
-        m, n = self.scenario.n_leaders, self.scenario.n_followers
+        m, n = self.scenario.leader.count, self.scenario.n_followers
         self.possible_agents = [f"leader_{j}" for j in range(m)]
         self.agents: list[str] = []
         self._observation_space = self.engine.observation_space()
@@ -90,10 +90,10 @@ class MultiLeaderEnv(RenderingMixin, ParallelEnv):
         unknown = set(actions) - set(self.agents)
         if unknown:
             raise ValueError(f"actions for unknown or finished agents {sorted(unknown)}; agents are {self.agents}")
-        joint = np.zeros((1, self.scenario.n_leaders, 2))
+        joint = np.zeros((1, self.scenario.leader.count, 2))
         for j, agent in enumerate(self.possible_agents):
             if agent in actions:
-                joint[0, j] = as_finite(actions[agent], (2,), f"actions[{agent!r}]")
+                joint[0, j] = check_action(actions[agent], (2,), f"actions[{agent!r}]")
         res = self.engine.step(joint)
         terminated = bool(res.terminated[0])
         truncated = bool(res.truncated[0]) or (self.max_cycles is not None and self.engine.steps[0] >= self.max_cycles)

@@ -103,7 +103,8 @@ class ConfineEnv(RenderingMixin, gym.Env):
     ``overrides`` are any field of
     :class:`~confine_env.core.params.Physics` (``A``, ``k``, ``alpha``, ``R``, consensus gains, ``graph``:
     edges or ``"ring"``/``"complete"``), :class:`~confine_env.core.params.Scenario` (``n_followers``,
-    ``init_radius``, ``dt``, ``horizon``, ``leader_max_speed``, ``trajectory``, ...), its groups
+    ``init_radius``, ``dt``, ``horizon``, ``trajectory``), its groups
+    :class:`~confine_env.core.params.Leader` (``omega``, ``leader_max_speed``, ``residual``, ...),
     :class:`~confine_env.core.params.RewardOptions` (``tracking_penalty``, ...),
     :class:`~confine_env.core.params.Integrator` (``rtol``, ``atol``, ``max_substeps``) and
     :class:`~confine_env.core.params.Robot` (``robot_heading_kp``, ...; with ``follower_model="unicycle"``).
@@ -116,15 +117,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
     ``observation_encoding="set"``, with ``max_followers`` defaulting to the largest N drawn.
 
     ## Version History
-    * v0: initial release. Package 0.2.0 keeps the dynamics, observation and reward (results are
-      comparable) and changes ``info``: ``termination_reason`` became an integer code, and the keys
-      are the same on every step; unknown keywords raise ``TypeError``. Added since, with the
-      default observation unchanged: ``observation_encoding="set"``, ``max_followers`` and
-      ``randomization``. The vector env and ``ConfineSB3VecEnv`` now raise
-      ``gymnasium.error.ResetNeeded`` for a step before every lane was reset (it stepped a
-      placeholder state before). Training options added, off by default so that the defaults
-      behave as before: ``leash_factor``, ``leash_penalty`` and ``terminate_on_leash``
-      (termination reason 4), ``keepout_margin`` and ``keepout_margin_penalty``.
+    * v0: initial release.
 
     ## Example
     >>> import gymnasium as gym
@@ -154,9 +147,9 @@ class ConfineEnv(RenderingMixin, gym.Env):
             overrides.setdefault("n_followers", self.randomization.n_followers[1])  # the space's N until a draw
         self.scenario = make_scenario(scenario, caller="ConfineEnv.__init__", **overrides)
         self._base_scenario = self.scenario
-        if self.scenario.n_leaders != 1:
+        if self.scenario.leader.count != 1:
             raise ValueError(f"n_leaders must be 1 for ConfineEnv (use confine_env.multi_leader_v1), "
-                             f"got {self.scenario.n_leaders}")
+                             f"got {self.scenario.leader.count}")
         self.render_mode = render_mode
         self._encoding = (observation_encoding, max_followers)
         self.engine = BatchEngine(self.scenario, 1, observation_encoding, max_followers=max_followers)

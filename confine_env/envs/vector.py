@@ -53,8 +53,8 @@ class ConfineVectorEnv(VectorEnv):
                              "confine_env.wrappers.sb3.RandomizedSB3VecEnv")
         mode = as_autoreset_mode(autoreset_mode)
         self.scenario = make_scenario(scenario, caller="ConfineVectorEnv.__init__", **overrides)
-        if self.scenario.n_leaders != 1:
-            raise ValueError(f"n_leaders must be 1 for the vector env, got {self.scenario.n_leaders}; several "
+        if self.scenario.leader.count != 1:
+            raise ValueError(f"n_leaders must be 1 for the vector env, got {self.scenario.leader.count}; several "
                              "leaders are the PettingZoo env confine_env.multi_leader_v1 (or, batched for "
                              "training, confine_env.wrappers.sb3.ConfineSB3VecEnv(n_leaders=M))")
         self.metadata = {**self.metadata, "autoreset_mode": mode}

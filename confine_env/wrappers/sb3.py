@@ -62,7 +62,7 @@ class ConfineSB3VecEnv(_CheckedRows, VecEnv):
         sc = make_scenario(scenario, caller="ConfineSB3VecEnv.__init__", n_leaders=n_leaders, **overrides)
         self.episodes = EpisodeBatch(sc, num_envs, observation_encoding, num_threads, AutoresetMode.SAME_STEP,
                                      max_followers)
-        self.n_episodes, self.n_leaders = self.episodes.num_envs, sc.n_leaders
+        self.n_episodes, self.n_leaders = self.episodes.num_envs, sc.leader.count
         super().__init__(self.n_episodes * self.n_leaders, self.episodes.engine.observation_space(), action_space())
         self._actions: np.ndarray | None = None
 
