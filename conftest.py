@@ -10,5 +10,5 @@ import importlib.util
 
 collect_ignore = []
 if importlib.util.find_spec("stable_baselines3") is None:  # the "train" extra
-    collect_ignore += ["tests/test_sb3_adapter.py", "tests/test_training.py", "tests/test_warm_start.py",
-                       "tests/test_egocentric.py"]
+    collect_ignore += ["tests/wrappers/test_sb3.py", "tests/baselines/test_training.py",
+                       "tests/baselines/test_warm_start.py", "tests/agents/test_egocentric.py"]

@@ -5,7 +5,7 @@ costs about 150 microseconds a call in overhead alone (tensor conversion, checks
 context), which would dominate the rollouts. This is the same forward pass in float32 numpy: the
 actor MLP's linear layers and activations, the action head's mean, then SB3's clip to the box.
 It agrees with ``model.predict(obs, deterministic=True)`` to float32 rounding
-(``tests/test_planning.py``); the planner still takes its executed action from the model itself.
+(``tests/agents/test_planning.py``); the planner still takes its executed action from the model itself.
 """
 
 from __future__ import annotations

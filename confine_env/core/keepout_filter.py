@@ -20,7 +20,7 @@ positive: at ``m = 0`` the filter would aim at exactly R, and rounding would put
 
 Choose ``m`` below the clearance of the paper's leader. Its orbit radius is set so that its chords
 come within ``R (1 + 1e-9)`` of the target, so ``m = 1e-10`` leaves the (phased) open loop
-untouched, bit for bit, and still keeps every leader out (``tests/test_keepout_filter.py``).
+untouched, bit for bit, and still keeps every leader out (``tests/core/test_keepout_filter.py``).
 A larger margin pushes an orbiting leader outward on every step (try 57 in the multi-leader
 docs trained with ``m = 0.01`` and confined nothing).
 

@@ -7,7 +7,7 @@ initial ball) with its parts grouped by meaning: :class:`Physics` (eq:MainSys an
 :class:`Robot` (the experiment's robot, or ``None`` for the point mass).
 Every field is also a flat keyword of ``gym.make`` and :func:`confine_env.core.scenarios.make_scenario`.
 The table of defaults for each named preset lives in :mod:`confine_env.core.scenarios` (and is copied
-into the docs); ``tests/test_params.py`` keeps both tables equal to these dataclasses.
+into the docs); ``tests/core/test_params.py`` keeps both tables equal to these dataclasses.
 """
 
 from __future__ import annotations
@@ -302,10 +302,22 @@ class Leader:
     :func:`~confine_env.core.scenarios.make_scenario` (the name in brackets where it differs).
 
     Attributes:
+        omega: angular frequency ``omega`` of the paper's open-loop leader, eq:MainContr [rad / time].
         max_speed: (``leader_max_speed``) the leader's speed bound; the action is ``u / max_speed``
             [length / time].
         start_phase: (``leader_start_phase``) angle ``phi`` of the leader on its orbit circle about
             gamma(0) at reset [rad]; ``None`` draws it uniformly.
+        residual: residual mode: ``None`` (off), ``+1`` or ``-1``. When set, the applied action is
+            ``clip(a_ol + residual_scale * clip(a, -1, 1), -1, 1)``, with ``a_ol`` the paper's
+            open-loop leader in that orbit direction (``omega``, ``start_phase``): the policy
+            learns a correction to the paper's controller, within the same speed bound.
+        residual_scale: weight of the policy's action in residual mode [-].
+        keepout_filter: ``None`` (off) or a margin ``m > 0`` [-]: a safety filter that cuts the
+            inward part of each leader's velocity relative to the target (pushing it outward
+            where the speed bound binds) just enough that its closest approach in the step stays
+            ``>= min((1 + m) R, its distance now)`` (:mod:`confine_env.core.keepout_filter`); part of
+            the leader's controller, applied after residual mode and the speed bound, and
+            clipped to the bound again.
         count: (``n_leaders``) number of leaders ``M``; every follower feels the sum of their
             repulsions. The single-agent env needs 1; the PettingZoo env takes more (in residual
             mode each leader corrects its own phased open-loop leader, phase ``phi + 2 pi j / M``).

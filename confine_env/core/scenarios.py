@@ -4,7 +4,7 @@
 Every parameter is a flat keyword (``make_scenario("case1", alpha=8, dt=0.01, rtol=1e-12,
 robot_heading_kp=4.0)``), whichever sub-dataclass holds it; an unknown keyword is a
 ``TypeError``. This is the one table of defaults (the ``robot_*`` rows are the robot model each
-preset uses with ``follower_model="unicycle"``); ``tests/test_params.py`` checks it (and its
+preset uses with ``follower_model="unicycle"``); ``tests/core/test_params.py`` checks it (and its
 copy in the docs) against the code.
 
 <!-- parameter-table:begin -->

@@ -7,7 +7,7 @@ thousands of lanes, :func:`seeded_generators` runs those two hashes (numpy's
 ``SeedSequence.mix_entropy`` and ``generate_state``, O'Neill's ``seed_seq``) for every lane at
 once, as uint32 array arithmetic, and hands each lane's words to PCG64 through
 :class:`PrecomputedSeedSequence`. Each generator's stream is bit-identical to Gymnasium's
-(``tests/test_seeding.py`` checks the words and the draws against numpy's own classes).
+(``tests/core/test_seeding.py`` checks the words and the draws against numpy's own classes).
 
 Seeds outside the fast path (not a Python ``int``, negative, or 2**64 and above), and calls
 with fewer than 16 fast-path seeds (where the array arithmetic costs more than it saves), go to

@@ -72,33 +72,35 @@ class Target:
 # Per-module test selections: the tests that exercise the module, fastest and sharpest first.
 TARGETS: dict[str, Target] = {
     "confine_env/core/observations.py": Target(
-        ("tests/test_observations.py", "tests/test_observation_edges.py", "tests/test_properties.py",
-         "tests/test_env.py", "tests/test_set_encoding.py"),
+        ("tests/core/test_observations.py", "tests/core/test_observation_edges.py",
+         "tests/envs/test_single_properties.py", "tests/envs/test_single.py", "tests/core/test_set_encoding.py"),
         drop=("observations.", "engine.")),
     "confine_env/core/rewards.py": Target(
-        ("tests/test_rewards.py", "tests/test_env.py", "tests/test_properties.py", "tests/test_open_loop.py",
-         "tests/test_multi_leader.py"),
+        ("tests/core/test_rewards.py", "tests/envs/test_single.py", "tests/envs/test_single_properties.py",
+         "tests/agents/test_open_loop.py", "tests/envs/test_multi_leader.py"),
         drop=("rewards.", "engine.")),
     "confine_env/core/engine.py": Target(
-        ("tests/test_observations.py", "tests/test_observation_edges.py", "tests/test_snapshot.py",
-         "tests/test_rewards.py", "tests/test_env.py", "tests/test_vector_env.py", "tests/test_properties.py",
-         "tests/test_open_loop.py", "tests/test_roa.py", "tests/test_unicycle.py", "tests/test_multi_leader.py",
-         "tests/test_sb3_multi_agent.py",
-         "--deselect", "tests/test_multi_leader.py::test_shared_policy_ppo_with_a_seed_is_reproducible",
-         "--deselect", "tests/test_roa.py::test_cli_json"),  # training and a subprocess: slow, and covered
+        ("tests/core/test_observations.py", "tests/core/test_observation_edges.py", "tests/core/test_snapshot.py",
+         "tests/core/test_rewards.py", "tests/core/test_engine.py", "tests/envs/test_single.py",
+         "tests/envs/test_vector.py", "tests/envs/test_single_properties.py", "tests/agents/test_open_loop.py",
+         "tests/analysis/test_roa.py", "tests/core/test_unicycle.py", "tests/envs/test_multi_leader.py",
+         "tests/wrappers/test_sb3_multi_agent.py",
+         "--deselect", "tests/envs/test_multi_leader.py::test_shared_policy_ppo_with_a_seed_is_reproducible",
+         "--deselect", "tests/analysis/test_roa.py::test_cli_json"),  # training and a subprocess: slow, and covered
         drop=("engine.",)),
-    "confine_env/envs/vector.py": Target(("tests/test_vector_env.py", "tests/test_torchrl.py")),
-    "confine_env/core/episodes.py": Target(("tests/test_vector_env.py", "tests/test_sb3_adapter.py",
-                                       "tests/test_sb3_multi_agent.py", "tests/test_torchrl.py")),
-    "confine_env/wrappers/sb3.py": Target(("tests/test_sb3_adapter.py", "tests/test_sb3_multi_agent.py",
-                                          "tests/test_set_encoding.py", "tests/test_randomization.py")),
-    "confine_env/core/open_loop_path.py": Target(("tests/test_open_loop.py", "tests/test_multi_leader.py",
-                                        "tests/test_policy_spec.py")),
-    "agents/loading.py": Target(("tests/test_loading.py", "tests/test_policy_spec.py", "tests/test_evaluate.py",
-                                 "tests/test_training.py",
-                                 "--deselect", "tests/test_training.py::test_resume_after_kill",
-                                 "--deselect", "tests/test_training.py::test_rl_zoo3_tiny_run")),
-    "agents/spec.py": Target(("tests/test_loading.py", "tests/test_policy_spec.py", "tests/test_evaluate.py")),
+    "confine_env/envs/vector.py": Target(("tests/envs/test_vector.py", "tests/envs/test_torchrl.py")),
+    "confine_env/core/episodes.py": Target(("tests/envs/test_vector.py", "tests/wrappers/test_sb3.py",
+                                            "tests/wrappers/test_sb3_multi_agent.py", "tests/envs/test_torchrl.py")),
+    "confine_env/wrappers/sb3.py": Target(("tests/wrappers/test_sb3.py", "tests/wrappers/test_sb3_multi_agent.py",
+                                           "tests/core/test_set_encoding.py", "tests/core/test_randomization.py")),
+    "confine_env/core/open_loop_path.py": Target(("tests/agents/test_open_loop.py", "tests/envs/test_multi_leader.py",
+                                                  "tests/agents/test_policy_spec.py")),
+    "agents/loading.py": Target(("tests/agents/test_loading.py", "tests/agents/test_policy_spec.py",
+                                 "tests/baselines/test_evaluate.py", "tests/baselines/test_training.py",
+                                 "--deselect", "tests/baselines/test_training.py::test_resume_after_kill",
+                                 "--deselect", "tests/baselines/test_training.py::test_rl_zoo3_tiny_run")),
+    "agents/spec.py": Target(("tests/agents/test_loading.py", "tests/agents/test_policy_spec.py",
+                              "tests/baselines/test_evaluate.py")),
 }
 
 # Mutants that survive because no behaviour can tell them from the original, with the reason.
@@ -117,7 +119,7 @@ EQUIVALENT: dict[str, str] = {
         "fol has 4 rows, so the slice 2:5 is the slice 2:4 (numpy clamps a slice's end)",
     "confine_env/core/engine.py | threaded = self.robot is None and self.num_threads > 1 | CMP | >=":
         "one thread through the threaded kernel is bit-identical to the fused step (the threads contract, "
-        "tests/test_vector_env.py); only the speed differs",
+        "tests/envs/test_vector.py); only the speed differs",
     "confine_env/core/engine.py | threaded = self.robot is None and self.num_threads > 1 | NUM | 2":
         "two threads through the fused step instead of the threaded kernel: bit-identical by the same "
         "contract; only the speed differs",

@@ -12,7 +12,7 @@ from agents.open_loop import OpenLoopLeader, PhasedOpenLoopLeaders
 from agents.spec import ACCEPTED_FORMS, PolicySpec, parse_policy_spec
 from confine_env import make_scenario
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SHIPPED_MODEL = os.path.join(ROOT, "baselines", "models", "ppo_case1.zip")
 
 

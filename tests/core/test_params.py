@@ -14,7 +14,7 @@ from confine_env import make_scenario, scenario_names
 from confine_env.core.params import Integrator, Leader, Physics, RewardOptions, Robot, Scenario, as_finite
 from confine_env.core.scenarios import ROBOTS, flat_parameters
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _table(text: str) -> dict[str, dict[str, str]]:

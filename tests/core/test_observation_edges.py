@@ -1,4 +1,4 @@
-"""Observation edge cases that tests/test_observations.py does not reach: a non-finite state entry
+"""Observation edge cases that tests/core/test_observations.py does not reach: a non-finite state entry
 encodes as 0 (the encoder's documented NaN rule), and values exactly at a bound pass unchanged."""
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ from confine_env.analysis.roa import confinement_probability
 from confine_env.core.engine import BatchEngine
 from confine_env.core.scenarios import make_scenario
 
-MODEL = os.path.join(os.path.dirname(__file__), "..", "baselines", "models", "ppo_case1.zip")
+MODEL = os.path.join(os.path.dirname(__file__), "..", "..", "baselines", "models", "ppo_case1.zip")
 FAST = dict(candidates=6, horizon=0.4, period=4, lazy=False)  # small searches: seconds, not minutes
 
 

@@ -194,7 +194,7 @@ def test_the_documented_ranges_are_the_dataclass_defaults():
     import dataclasses
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "environment.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "docs" / "environment.md").read_text()
     block = text.split("<!-- randomization-table:begin -->")[1].split("<!-- randomization-table:end -->")[0]
     rows = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in block.strip().splitlines()[2:]}
     defaults = {f.name: str(getattr(Randomization(), f.name)) for f in dataclasses.fields(Randomization)}

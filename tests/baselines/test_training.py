@@ -23,7 +23,7 @@ from baselines.evaluate import SHIPPED_MODEL, evaluate
 from baselines.train import RunRequest, train
 from confine_env.envs.single import ConfineEnv
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SMALL = {"n_steps": 64, "batch_size": 256, "n_epochs": 2}
 
 
