@@ -3,7 +3,7 @@
 Case 1 under the paper's open-loop leader (clockwise) from the 0.05 ball, 4096 lanes, N = 1 and
 N = 3 followers, one thread, thread CPU time, all in one run. Per lane-substep it times
 
-* the register step alone: :func:`confine_env.core.kernels._step_registers` on one full block of
+* the register step alone: :func:`confine_env.core._rk_steps.dopri5_registers` on one full block of
   slots, over and over (no scheduling, no refills);
 * the kernel: :func:`confine_env.core.kernels.integrate_interval` replaying intervals recorded from
   the env (the step plus the lane scheduling around it);
@@ -27,7 +27,9 @@ import numpy as np
 from agents.open_loop import OpenLoopLeader
 from benchmarks.peak import fma_flops, mul_add_flops
 from confine_env.core import kernels
+from confine_env.core.dynamics import force
 from confine_env.core.engine import BatchEngine
+from confine_env.core.rk_support import Z_ROWS
 from confine_env.core.scenarios import make_scenario
 
 _clock = time.thread_time
@@ -39,8 +41,8 @@ def _repeat_register_step(Y0, K00, L0, h, F, rtol, atol, reps):
     """``reps`` register steps of one full block (work arrays with the scheduler's constant
     inner extents, so that LLVM vectorises the step as it does in the kernel)."""
     N = Y0.shape[0]
-    Z = np.empty((N, kernels._Z_ROWS, _W))  # the state, rows 0-3, and its first stage, rows 4-7
-    ZS = np.empty((N, kernels._Z_ROWS, _W))
+    Z = np.empty((N, Z_ROWS, _W))  # the state, rows 0-3, and its first stage, rows 4-7
+    ZS = np.empty((N, Z_ROWS, _W))
     L = np.empty((4, 1, _W))
     tau = np.zeros(_W)
     hs = np.empty(_W)
@@ -100,7 +102,7 @@ def split(n_followers: int, num_envs: int = 4096, steps: int = 300, repeats: int
         K00[i] = kernels.follower_derivative(fol[:, i:i + 1, :_W], lpos[:, 0, :_W], P)[:, 0]
     L0 = np.concatenate([lpos[:, :, :_W], vel[:, :, :_W]])
     step_h = float(np.median(h[:_W]))
-    F = kernels._force(P)
+    F = force(P)
     reps = 20_000
     _repeat_register_step(Y0, K00, L0, step_h, F, P.rtol, P.atol, 1)
     step_rates = []

@@ -474,8 +474,8 @@ def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel, out):
             rel0[0, j, b] = leader[0, j, b] - lanes.target_pos[0, b]
             rel0[1, j, b] = leader[1, j, b] - lanes.target_pos[1, b]
     if integrate:  # point-mass followers (eq:MainSys); a unicycle was integrated by the caller
-        kernels.integrate_into(fol, leader, vel, config.dt, lanes.h, config.kernel, status, lanes.substeps,
-                               config.max_substeps)
+        kernels.integrate_into(kernels.IntervalArrays(fol, leader, vel, lanes.h, status, lanes.substeps), config.dt,
+                               config.kernel, config.max_substeps)
     theta = np.empty(B)
     for b in range(B):
         if status[b] == kernels.STATUS_OK:

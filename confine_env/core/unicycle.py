@@ -26,7 +26,7 @@ Modelling choices (the paper leaves them open; all are parameters of
 State per follower: ``(x, y, w_x, w_y, theta, I)``. The right-hand side is not smooth (deadband,
 clipping, sample-and-hold), so it is integrated with fixed-step RK4, ``robot_substeps`` steps per
 control interval; the leader sample is refreshed at substep starts. The repulsion is
-:func:`confine_env.core.kernels.repulsion`, the point-mass followers' own (eq:MainSys).
+:func:`confine_env.core.dynamics.repulsion`, the point-mass followers' own (eq:MainSys).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from confine_env.core.kernels import Force, KernelParams, repulsion
+from confine_env.core.dynamics import Force, KernelParams, repulsion
 
 __all__ = ["ROBOT_STATE", "RobotParams", "robot_args", "integrate_robots", "robot_velocity"]
 

@@ -7,6 +7,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from kernel_batches import mixed_batch
 
 import confine_env  # noqa: F401
 from agents import OpenLoopLeader
@@ -204,25 +205,12 @@ def test_threads_leave_numba_thread_count_as_it_was():
         numba.set_num_threads(saved)
 
 
-def _mixed_batch(B, N, seed, M=1):
-    """Lanes in ordinary motion and lanes in head-on close passes (many more substeps)."""
-    rng = np.random.default_rng(seed)
-    fol = rng.uniform(-0.4, 0.4, (4, N, B))
-    lead = rng.uniform(0.8, 1.2, (2, M, B))
-    vel = rng.uniform(-3, 3, (2, M, B))
-    close = rng.random(B) < 0.2
-    fol[0, :, close], fol[1, :, close] = 0.2, rng.uniform(-0.2, 0.2, (int(close.sum()), N))
-    fol[2, :, close], fol[3, :, close] = -15.0, 0.0
-    lead[0, :, close], lead[1, :, close], vel[0, :, close], vel[1, :, close] = -1.1, 0.0, 15.0, 0.0
-    return np.ascontiguousarray(fol), np.ascontiguousarray(lead), np.ascontiguousarray(vel)
-
-
 @pytest.mark.parametrize("M", [1, 2])
 def test_lanes_needing_many_substeps_leave_the_others_bit_identical(M):
     """More lanes than one block holds, a fifth of them in close passes at alpha = 10: every lane of
     the batch (serial or threaded) equals the same lane run alone, substeps included."""
     B, N = 150, 2
-    fol, lead, vel = _mixed_batch(B, N, 11, M)
+    fol, lead, vel = mixed_batch(B, N, 11, M)
     args = kernels.kernel_args(Physics(alpha=10.0), N, 1e-10, 1e-10)
     results = []
     for threads in (1, 2):
@@ -245,7 +233,7 @@ def test_register_path_is_bit_identical_to_the_stage_major_path():
     """Uncoupled followers take the register path; a zero coupling forces the stage-major one,
     which does the same arithmetic in another order of loops."""
     B, N = 100, 3
-    fol, lead, vel = _mixed_batch(B, N, 5)
+    fol, lead, vel = mixed_batch(B, N, 5)
     fast = kernels.kernel_args(Physics(), N, 1e-10, 1e-10)
     staged = fast._replace(coupled=True, laplacian=np.zeros((N, N)))
     out = []
