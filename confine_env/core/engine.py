@@ -315,12 +315,14 @@ class BatchEngine:
     # ------------------------------------------------------------------- step
     def step(self, action: np.ndarray) -> StepResult:
         """Advance every lane by one control interval. ``action`` is ``(B, M, 2)`` (or ``(B, 2)`` for
-        one leader) and finite; components are clipped to [-1, 1] (the nearest admissible action)."""
+        one leader); components are clipped to [-1, 1] (the nearest admissible action), +-inf
+        included. A NaN anywhere raises ``ValueError`` naming its lanes, and no lane is stepped."""
         sc = self.scenario
         b, m = self.num_envs, self.n_leaders
         vel = np.empty((2, m, b))
-        _leader_velocity(np.asarray(action).reshape(b, m, 2), self._base_actions, self.steps, sc.leader.residual_scale,
-                         sc.leader.max_speed, vel)
+        action = np.asarray(action).reshape(b, m, 2)
+        if _leader_velocity(action, self._base_actions, self.steps, sc.leader.residual_scale, sc.leader.max_speed, vel):
+            raise ValueError(_nan_action_message(action))
         pre_pos = pre_vel = self.target_pos  # unused by _advance unless the target is a Python trajectory
         if self._python_target or sc.leader.keepout_filter is not None:  # the target at the step's end, evaluated once
             theta = (self.t + sc.dt) / sc.T
@@ -450,15 +452,27 @@ class BatchEngine:
 def _leader_velocity(action, base, steps, residual_scale, vmax, vel):
     """Applied leader velocities ``(2, M, B)`` from actions ``(B, M, 2)``: clipped to [-1, 1] (the
     nearest admissible action) and, in residual mode (``base`` ``(steps, M, 2)`` non-empty), added
-    to the open-loop action of each lane's step and clipped again; then scaled by ``leader_max_speed``."""
+    to the open-loop action of each lane's step and clipped again; then scaled by ``leader_max_speed``.
+    Returns the number of NaN entries of ``action`` (a NaN has no nearest admissible action: the
+    caller refuses it; +-inf clip to the bound)."""
     last = base.shape[0] - 1
+    nan = 0
     for b in range(action.shape[0]):
         for j in range(action.shape[1]):
             for c in range(2):
-                a = min(1.0, max(-1.0, action[b, j, c]))
+                x = action[b, j, c]
+                nan += x != x
+                a = min(1.0, max(-1.0, x))
                 if last >= 0:
                     a = min(1.0, max(-1.0, base[min(steps[b], last), j, c] + residual_scale * a))
                 vel[c, j, b] = a * vmax
+    return nan
+
+
+def _nan_action_message(action: np.ndarray) -> str:
+    lanes = np.flatnonzero(np.isnan(action).any(axis=(1, 2)))
+    return (f"action has NaN in {lanes.size} of {action.shape[0]} lanes (the first: {lanes[:8].tolist()}); a NaN "
+            "has no nearest admissible action (+-inf are clipped to the speed bound): nothing was stepped")
 
 
 @numba.njit(cache=True, nogil=True)

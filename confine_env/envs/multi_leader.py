@@ -45,6 +45,10 @@ class MultiLeaderEnv(RenderingMixin, ParallelEnv):
         self.agents: list[str] = []
         self._observation_space = self.engine.observation_space()
         self._action_space = action_space()
+        # PettingZoo's declared attributes (its own envs and clients such as skrl read them); one
+        # shared space object per kind, as the methods return
+        self.observation_spaces = {agent: self._observation_space for agent in self.possible_agents}
+        self.action_spaces = {agent: self._action_space for agent in self.possible_agents}
         self.state_space = state_space(n, m)
         self._rng = seeding.np_random(None)[0]
         self._renderer = None

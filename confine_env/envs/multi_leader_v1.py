@@ -46,10 +46,7 @@ that it keeps ``(1 + m) R`` from the target, or does not come closer inside that
 (:mod:`confine_env.core.keepout_filter`). The unicycle follower is single-leader only.
 
 ## Version History
-* v1: the observation follows the single env's order (own position, target velocity, own
-  velocity, then the others), every entry is clipped to the bounds its space declares (leader
-  velocities to +-1), the state space declares per-entry bounds, and infos have fixed keys and
-  numeric dtypes. Encoded by the same compiled encoder as the single env.
+* v1: the single env's observation order, entries clipped to their declared bounds, and fixed info keys.
 * v0: initial release.
 """
 

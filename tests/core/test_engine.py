@@ -83,3 +83,46 @@ def test_the_engine_target_is_gamma_of_t_over_T_and_its_time_derivative():
     w = 2.0 * np.pi / sc.T
     np.testing.assert_allclose(pos, 2.0 * np.array([np.cos(w * t), np.sin(w * t)]), rtol=0, atol=1e-12)
     np.testing.assert_allclose(vel, 2.0 * w * np.array([-np.sin(w * t), np.cos(w * t)]), rtol=0, atol=1e-12)
+
+
+def _stepped_engine(n_leaders: int = 1):
+    from confine_env.core.engine import BatchEngine
+    from confine_env.core.scenarios import make_scenario
+
+    engine = BatchEngine(make_scenario("case1", n_leaders=n_leaders), 5)
+    engine.reset(np.arange(5), [np.random.default_rng(s) for s in range(5)])
+    engine.step(np.zeros((5, n_leaders, 2)))
+    return engine
+
+
+@pytest.mark.parametrize("n_leaders", [1, 2])
+def test_a_nan_action_is_refused_naming_its_lanes_and_steps_no_lane(n_leaders):
+    engine = _stepped_engine(n_leaders)
+    before = engine.snapshot()
+    action = np.full((5, n_leaders, 2), 0.3)
+    action[1, 0, 0] = np.nan
+    action[4, n_leaders - 1, 1] = np.nan
+    with pytest.raises(ValueError, match=r"NaN in 2 of 5 lanes \(the first: \[1, 4\]\)"):
+        engine.step(action)
+    for name, value in engine.snapshot().items():
+        np.testing.assert_array_equal(value, before[name], err_msg=name)
+
+
+def test_signed_infinite_actions_clip_to_the_speed_bound():
+    engine, clipped = _stepped_engine(), _stepped_engine()
+    engine.step(np.array([[np.inf, -np.inf]] * 5)[:, None, :])
+    clipped.step(np.array([[1.0, -1.0]] * 5)[:, None, :])
+    np.testing.assert_array_equal(engine.leader_vel, clipped.leader_vel)
+    assert engine.leader_vel[0, 0, 0] == engine.scenario.leader.max_speed
+
+
+def test_the_episode_batch_refuses_a_nan_action_too():
+    from confine_env.core.episodes import EpisodeBatch
+    from confine_env.core.scenarios import make_scenario
+
+    episodes = EpisodeBatch(make_scenario("case1"), 3)
+    episodes.reset(seed=0)
+    action = np.zeros((3, 1, 2))
+    action[2, 0, 1] = np.nan
+    with pytest.raises(ValueError, match=r"NaN in 1 of 3 lanes \(the first: \[2\]\)"):
+        episodes.step(action)

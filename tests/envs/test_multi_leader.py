@@ -63,6 +63,16 @@ def test_spaces_are_the_same_objects():
     assert env.state_space is env.state_space
 
 
+def test_the_space_dicts_pettingzoo_declares_are_set_for_every_agent():
+    env = multi_leader_v1.parallel_env(n_leaders=3)
+    assert sorted(env.observation_spaces) == sorted(env.action_spaces) == sorted(env.possible_agents)
+    for agent in env.possible_agents:
+        assert env.observation_spaces[agent] is env.observation_space(agent)
+        assert env.action_spaces[agent] is env.action_space(agent)
+    aec = multi_leader_v1.env(n_leaders=2)  # the AEC form forwards them
+    assert aec.observation_spaces["leader_1"] is aec.observation_space("leader_1")
+
+
 def test_pickle_and_bit_identical_seeding():
     a, b = multi_leader_v1.parallel_env(n_leaders=2), multi_leader_v1.parallel_env(n_leaders=2)
     oa, _ = a.reset(seed=5)
