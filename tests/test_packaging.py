@@ -37,6 +37,8 @@ def test_version_history_has_one_line_per_version(doc):
     import inspect
 
     module, _, name = doc.partition(":")
+    if module.endswith("multi_leader_v1"):
+        pytest.importorskip("pettingzoo")  # the multiagent extra
     obj = importlib.import_module(module)
     text = inspect.cleandoc((getattr(obj, name) if name else obj).__doc__)
     history = text.split("## Version History", 1)[1].split("\n## ", 1)[0]

@@ -48,7 +48,12 @@ def _fresh_import(statement: str) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize("old", sorted(confine_env.MOVED_MODULES))
 def test_an_old_module_path_warns_once_naming_its_new_home_and_forwards_its_names(old):
     new = confine_env.MOVED_MODULES[old]
-    first = importlib.import_module(new[0])
+    try:
+        first = importlib.import_module(new[0])
+    except ModuleNotFoundError as error:
+        if (error.name or "").split(".")[0] not in OPTIONAL:
+            raise
+        pytest.skip(f"{new[0]} needs {error.name}")
     public = [n for n in getattr(first, "__all__", []) if not n.startswith("_")][:3]
     if not public:
         pytest.skip(f"{new[0]} exports no names")

@@ -13,7 +13,9 @@ imported and before any of its compiled modules is; it is written to ``numba.con
 and ``$NUMBA_CACHE_DIR`` (numba re-reads its settings from the environment before compiling, and
 subprocesses then agree). Other packages' ``cache=True`` functions compiled later in the same
 process are cached there too, which is harmless. Directories of other hashes untouched for a week
-are deleted (every edit of a compiled module leaves one behind).
+are deleted (every edit of a compiled module leaves one behind). An index file that numba cannot
+read (a write cut short, another version's, a pickle of a module that is gone) counts as an empty
+one: a warning, a recompile, and the index is written anew (:func:`tolerate_unreadable_indexes`).
 """
 
 from __future__ import annotations
@@ -24,12 +26,14 @@ import re
 import shutil
 import tempfile
 import time
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
 import numba
 
-__all__ = ["PACKAGE_DIR", "CACHE_DIR", "compiled_sources", "source_hash", "cache_dir", "prune", "configure"]
+__all__ = ["PACKAGE_DIR", "CACHE_DIR", "compiled_sources", "source_hash", "cache_dir", "prune",
+           "tolerate_unreadable_indexes", "configure"]
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]  # confine_env/, above core/
 _PREFIX = "confine_env-"
@@ -101,12 +105,48 @@ def prune(path: Path, stale_after_s: float = STALE_AFTER_S) -> list[Path]:
     return removed
 
 
+_WARNED: set[str] = set()  # cache directories already reported unreadable in this process
+
+
+def tolerate_unreadable_indexes() -> None:
+    """Make numba treat a cache index it cannot read as an empty one (a miss), with one warning per
+    directory, instead of raising.
+
+    numba unpickles each function's index file and lets any error through, so one truncated write
+    (a compile interrupted by Ctrl-C), a file of another numba or Python, or a pickled reference to
+    a module that no longer imports made every later import of the package fail until the cache
+    was deleted by hand. An index read as empty is simply written anew after the compile. numba
+    has no hook for this, so its index reader is wrapped, once per process.
+    """
+    from numba.core import caching
+
+    original = caching.IndexDataCacheFile._load_index
+    if getattr(original, "tolerant", False):
+        return
+
+    def load_index(self):
+        try:
+            return original(self)
+        except Exception as error:  # an UnpicklingError, EOFError, ImportError, AttributeError, ...
+            where = os.path.dirname(self._index_path)
+            if where not in _WARNED:
+                _WARNED.add(where)
+                warnings.warn(f"numba's cache index {self._index_path} is unreadable ({type(error).__name__}: "
+                              f"{error}); it is ignored and the function recompiled (so are others in {where})",
+                              RuntimeWarning, stacklevel=2)
+            return {}
+
+    load_index.tolerant = True
+    caching.IndexDataCacheFile._load_index = load_index
+
+
 def configure() -> Path:
     """Point numba's cache at the directory for the current sources; returns it."""
     path = cache_dir(source_hash(compiled_sources()))
     numba.config.CACHE_DIR = str(path)
     os.environ["NUMBA_CACHE_DIR"] = str(path)
     prune(path)
+    tolerate_unreadable_indexes()
     return path
 
 

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import os
+import pickle
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from confine_env.core import _numba_cache, kernels
 
@@ -100,3 +103,60 @@ def test_directories_of_other_hashes_are_pruned_after_a_week(tmp_path):
         os.utime(d, (week_ago, week_ago))
     assert _numba_cache.prune(current) == [old]
     assert current.exists() and recent.exists() and foreign.exists() and not old.exists()
+
+
+# A small compiled computation with a deterministic result: eq:MainSys's derivative of a fixed state.
+_DERIVATIVE = """
+import numpy as np
+import confine_env
+from confine_env.core import kernels
+from confine_env.core.params import Physics
+fol = np.ascontiguousarray(np.linspace(-0.3, 0.4, 24).reshape(4, 3, 2))
+args = kernels.kernel_args(Physics(), 3, 1e-10, 1e-10)
+out = kernels.follower_derivative(fol, np.array([[1.0, 1.1], [0.2, -0.1]]), args)
+print(out.tobytes().hex())
+"""
+
+
+def _run_derivative(base: Path, *flags: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(base)}
+    return subprocess.run([sys.executable, *flags, "-c", _DERIVATIVE], env=env, capture_output=True, text=True,
+                          timeout=600)
+
+
+def _indexes(base: Path) -> list[Path]:
+    return sorted(base.rglob("*derivative*.nbi"))
+
+
+@pytest.mark.parametrize("damage", ["garbage", "a module that is gone", "cut short"])
+def test_an_unreadable_cache_index_is_ignored_with_a_warning_and_written_anew(tmp_path, damage):
+    base = tmp_path / "cache"
+    first = _run_derivative(base)
+    assert first.returncode == 0, first.stderr
+    indexes = _indexes(base)
+    assert indexes, "the first run wrote no index"
+    for index in indexes:
+        with open(index, "rb") as f:
+            version = pickle.load(f)
+        body = {"garbage": b"\x00 not a pickle \xff" * 4,
+                "a module that is gone": pickle.dumps(version) + b"cno_such_module\nThing\n.",
+                "cut short": index.read_bytes()[: len(pickle.dumps(version)) + 5]}[damage]
+        index.write_bytes(body)
+    second = _run_derivative(base, "-W", "always")
+    assert second.returncode == 0, second.stderr
+    assert second.stdout == first.stdout  # recompiled, the same numbers
+    assert second.stderr.count("is unreadable") >= 1 and "RuntimeWarning" in second.stderr
+    third = _run_derivative(base, "-W", "always")  # the index was written anew: a clean load
+    assert third.returncode == 0 and third.stdout == first.stdout and "is unreadable" not in third.stderr
+
+
+def test_four_processes_cold_starting_one_empty_cache_at_once_agree(tmp_path):
+    base = tmp_path / "cache"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(base)}
+    runs = [subprocess.Popen([sys.executable, "-c", _DERIVATIVE], env=env, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True) for _ in range(4)]
+    outs = [run.communicate(timeout=600) for run in runs]
+    assert all(run.returncode == 0 for run in runs), [err for _, err in outs]
+    assert len({out for out, _ in outs}) == 1
+    again = _run_derivative(base, "-W", "always")  # what they left behind loads cleanly
+    assert again.returncode == 0 and again.stdout == outs[0][0] and "is unreadable" not in again.stderr
