@@ -2,8 +2,9 @@
 bit for bit, the trajectories it gave when ``tests/data/dopri5_reference.npz`` was written.
 
 Both of the kernel's arithmetic paths are covered (the register path: uncoupled followers, one
-leader, integer alpha; the stage-major path: consensus coupling, several leaders, half-integer and
-general alpha), with ordinary motion and close passes in one batch, serial and threaded. The file
+leader, integer alpha; the stage-major path: consensus coupling, several leaders, half-integer
+alpha), with ordinary motion and close passes in one batch, serial and threaded: arithmetic that
+IEEE 754 rounds the same way on every processor. The file
 is written by ``python tests/core/test_kernel_reference.py`` (only when a change of the method's
 results is intended; say so in the changelog).
 """
@@ -28,8 +29,9 @@ CASES = [
                                     consensus_velocity_gain=0.3), 3, 1, 70),
     ("stage_major_two_leaders", Physics(alpha=10.0), 2, 2, 70),
     ("half_integer_alpha", Physics(alpha=4.5), 3, 1, 70),
-    ("general_alpha", Physics(alpha=3.3), 2, 1, 70),
 ]
+# Not here: a general alpha, whose power is libm's pow, which may round differently on another
+# processor (the stage-major arithmetic around it is the cases above).
 INTERVALS = 6
 
 
