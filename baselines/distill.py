@@ -256,7 +256,7 @@ class _Data:
 @dataclass
 class _RunLog:
     """The finished iterations' rows, the log file they are appended to, and the run's start time
-    (earlier sessions of a resumed run included)."""
+    (the time before a resume included)."""
 
     rows: list
     path: str
