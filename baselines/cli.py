@@ -42,6 +42,10 @@ def _cmd_roa(args: argparse.Namespace) -> int:
         overrides["n_followers"] = args.n_followers
     if args.n_leaders != 1:
         overrides["n_leaders"] = args.n_leaders
+    if args.method is not None:
+        overrides["method"] = args.method
+    if args.tol is not None:
+        overrides.update(rtol=args.tol, atol=args.tol)
     if args.graph != "none":
         from confine_env.core.params import named_graph
         from confine_env.core.scenarios import make_scenario as _make
@@ -86,7 +90,8 @@ def _cmd_roa(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from benchmarks.throughput import main as bench_main
 
-    return bench_main((["--quick"] if args.quick else []) + ["--out", args.out_json]) or 0
+    record = ["--record", args.record] if args.record else []
+    return bench_main((["--quick"] if args.quick else []) + ["--out", args.out_json] + record) or 0
 
 
 def _delegate(command: str, argv: list[str]) -> int:
@@ -124,6 +129,8 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--n-leaders", type=int, default=1, help="M open-loop leaders phased 2 pi j / M on one orbit")
     a.add_argument("--graph", default="none", choices=["none", "ring", "complete"],
                    help="consensus coupling among followers (the paper's Remark)")
+    a.add_argument("--method", default=None, help="the integrator's Runge-Kutta pair (default: the scenario's)")
+    a.add_argument("--tol", type=float, default=None, help="the integrator's rtol = atol (default: the scenario's)")
     a.add_argument("--consensus-gains", type=float, nargs=2, default=[1.0, 1.0], metavar=("POSITION", "VELOCITY"))
     a.add_argument("--policy", default="open_loop",
                    help="open_loop[:cw|ccw[:OMEGA]] | zero | random[:SEED] | PATH to an SB3 model | plan:BASE")
@@ -144,6 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="throughput benchmark (benchmarks/throughput.py)")
     b.add_argument("--quick", action="store_true")
     b.add_argument("--out-json", default="results/throughput.json")
+    b.add_argument("--record", default=None, help="also write a record (results/records/bench.json) for the docs")
     b.set_defaults(func=_cmd_bench)
     return p
 

@@ -1,6 +1,7 @@
 """Integrator accuracy against scipy's DOP853 (rtol=1e-12, atol=1e-14) over a whole Case 1 episode.
 
-``python -m benchmarks.accuracy [--tol 1e-10 1e-12]`` prints, for each integrator tolerance:
+``python -m benchmarks.accuracy [--tol 1e-10 1e-12] [--method dopri5 dop853]`` prints, for each
+method and tolerance:
 the largest error over any single control interval (the reference restarted from the env's
 state), the largest deviation of the whole trajectory from a reference that carries its own
 state, and the substeps per control step. The clockwise open-loop leader confines this draw
@@ -17,11 +18,12 @@ import numpy as np
 
 import confine_env  # noqa: F401
 from agents.open_loop import OpenLoopLeader
+from benchmarks.records import provenance, write_record
 from benchmarks.reference import reference_interval
 
 
-def measure(tol: float, seed: int = 1) -> dict:
-    env = gym.make("confine_env/Confine-v0", rtol=tol, atol=tol)
+def measure(tol: float, seed: int = 1, method: str = "dopri5") -> dict:
+    env = gym.make("confine_env/Confine-v0", rtol=tol, atol=tol, method=method)
     env.reset(seed=seed)
     u = env.unwrapped
     sc, ph = u.scenario, u.scenario.physics
@@ -43,21 +45,32 @@ def measure(tol: float, seed: int = 1) -> dict:
         steps += 1
         if term or trunc:
             break
-    return {"tol": tol, "steps": steps, "max_interval_error": local, "max_trajectory_error": trajectory,
-            "substeps_per_step": substeps / steps}
+    return {"method": method, "tol": tol, "steps": steps, "max_interval_error": local,
+            "max_trajectory_error": trajectory, "substeps_per_step": substeps / steps}
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--tol", type=float, nargs="*", default=[1e-10, 1e-12])
+    p.add_argument("--method", nargs="*", default=["dopri5"], help="Runge-Kutta pairs (confine_env.core.tableaus)")
+    p.add_argument("--record", default=None, help="write the run as a record (results/records/accuracy.json)")
     args = p.parse_args(argv)
-    print("| rtol = atol | steps | max error over one interval | max trajectory deviation | substeps / step |")
-    print("|---|---|---|---|---|")
-    for tol in args.tol:
-        r = measure(tol)
-        print(f"| {tol:g} | {r['steps']} | {r['max_interval_error']:.2e} | {r['max_trajectory_error']:.2e} | "
-              f"{r['substeps_per_step']:.2f} |")
+    rows = [measure(tol, method=method) for method in args.method for tol in args.tol]
+    print(table(rows))
+    if args.record:
+        command = "python -m benchmarks.accuracy " + " ".join(sys.argv[1:] if argv is None else argv)
+        write_record(args.record, {**provenance(command.strip()), "rows": rows})
     return 0
+
+
+def table(rows: list[dict]) -> str:
+    """The measurements as a markdown table."""
+    lines = ["| method | rtol = atol | steps | max error over one interval | max trajectory deviation | "
+             "substeps / step |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['method']} | {r['tol']:g} | {r['steps']} | {r['max_interval_error']:.1e} | "
+                     f"{r['max_trajectory_error']:.1e} | {r['substeps_per_step']:.2f} |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ import numpy as np
 from agents.open_loop import OpenLoopLeader
 from benchmarks.peak import fma_flops, mul_add_flops
 from confine_env.core import kernels
+from confine_env.core._rk_steps import dopri5_registers
 from confine_env.core.dynamics import force
 from confine_env.core.engine import BatchEngine
 from confine_env.core.rk_support import Z_ROWS
@@ -51,7 +52,7 @@ def _repeat_register_step(Y0, K00, L0, h, F, rtol, atol, reps):
     L[:] = L0
     hs[:] = h
     for _ in range(reps):
-        kernels._step_registers(Z, ZS, L, tau, hs, _W, F, rtol, atol)
+        dopri5_registers(Z, ZS, L, tau, hs, _W, F, rtol, atol)
     return ZS[0, 8, 0]
 
 

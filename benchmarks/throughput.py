@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import sys
 import time
@@ -45,6 +44,7 @@ import confine_env  # noqa: F401
 from agents.open_loop import OpenLoopLeader
 from benchmarks.kernel_split import split
 from benchmarks.peak import fma_flops, mul_add_flops
+from benchmarks.records import cpu_name, provenance, write_record
 from confine_env.core.kernels import FLOPS_PER_FOLLOWER_SUBSTEP
 from confine_env.envs.vector import ConfineVectorEnv
 
@@ -52,6 +52,9 @@ ENV_ID = "confine_env/Confine-v0"
 WARMUP = 200  # control steps before timing: past the start-up transient of the step-size controller
 POLICY = Path(__file__).resolve().parents[1] / "baselines" / "models" / "ppo_case1.zip"
 STREAMS = ("open_loop", "policy", "random")
+# The integrator settings compared: the default, DOP853 at the same tolerance, and DOP853 at the
+# tolerance that meets the default's accuracy on both of benchmarks.accuracy's measures
+INTEGRATORS = (("dopri5", 1e-10), ("dop853", 1e-10), ("dop853", 1e-11))
 _clock = time.thread_time  # CPU time of this thread: another process on the core does not count
 
 
@@ -135,10 +138,12 @@ def bench_stream(stream: str, num_envs: int, repeats: int, min_time: float) -> d
 
 
 # -------------------------------------------------------------------------- sweeps
-def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float, threads: int = 1) -> dict:
+def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float, threads: int = 1,
+                 method: str = "dopri5", tol: float = 1e-10) -> dict:
     """Case 1 under the paper's (clockwise) open-loop leader, from the 0.05 ball (which it always
     confines), after a 200-step warm-up: the motion a training or ROA run spends its time in."""
-    venv = ConfineVectorEnv(num_envs=num_envs, n_followers=n_followers, init_radius=0.05, num_threads=threads)
+    venv = ConfineVectorEnv(num_envs=num_envs, n_followers=n_followers, init_radius=0.05, num_threads=threads,
+                            method=method, rtol=tol, atol=tol)
     venv.reset(seed=0)
     leader = OpenLoopLeader(venv.scenario, direction=-1)
     state = {"k": 0, "substeps": 0}
@@ -153,7 +158,8 @@ def bench_vector(num_envs: int, n_followers: int, repeats: int, min_time: float,
     clock = _clock if threads == 1 else time.perf_counter  # other threads' work is not this thread's time
     steps_rate = _median_rate(step, num_envs, repeats, min_time, clock)
     substeps_per_env_step = state["substeps"] / max(1, (state["k"] - state["k0"]) * num_envs)
-    return {"num_envs": num_envs, "n_followers": n_followers, "threads": threads, "env_steps_per_s": steps_rate,
+    return {"num_envs": num_envs, "n_followers": n_followers, "threads": threads, "method": method, "tol": tol,
+            "env_steps_per_s": steps_rate,
             "substeps_per_env_step": substeps_per_env_step,
             "follower_substeps_per_s": steps_rate * substeps_per_env_step * n_followers}
 
@@ -272,15 +278,21 @@ def bench_ppo_rollout(num_envs: int, n_steps: int, repeats: int) -> dict:
             "subproc_steps_per_s": subproc, "ratio": native / subproc}
 
 
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+def bench_roa(method: str, samples: int, tol: float = 1e-10) -> dict:
+    """Wall time of the ROA estimate ``confine roa --scenario case1 --radius 0.125 --direction -1``
+    with ``samples`` draws, integrated by ``method`` at rtol = atol = ``tol`` (compile excluded)."""
+    from agents.loading import load_policy
+    from agents.spec import parse_policy_spec
+    from confine_env.analysis.roa import confinement_probability
+    from confine_env.core.scenarios import make_scenario
+
+    scenario = make_scenario("case1", method=method, rtol=tol, atol=tol)
+    policy = load_policy(parse_policy_spec("open_loop").with_defaults(direction=-1, omega=None), scenario, None)
+    confinement_probability(scenario, policy, 0.125, samples=8)  # compiles
+    t0 = time.perf_counter()
+    res = confinement_probability(scenario, policy, 0.125, samples=samples)
+    return {"method": method, "tol": tol, "samples": samples, "seconds": time.perf_counter() - t0,
+            "fraction": res.fraction, "ci": [res.ci_low, res.ci_high]}
 
 
 def run(quick: bool = False) -> dict:
@@ -302,6 +314,8 @@ def run(quick: bool = False) -> dict:
                 continue
             results["vector"].append(bench_vector(b, n, repeats, min_time))
     results["vector"].append(bench_vector(4096, 3, repeats, min_time, threads=os.cpu_count() or 1))
+    results["methods"] = [{**bench_vector(4096, 3, repeats, min_time, method=m, tol=tol),
+                           "roa": bench_roa(m, 500 if quick else 2000, tol)} for m, tol in INTEGRATORS]
     results["cartpole_vector"] = {b: bench_cartpole_vector(b, repeats, min_time) for b in num_envs_list}
     results["ppo_rollout"] = bench_ppo_rollout(8, 64 if quick else 256, 2 if quick else 3)
     by = {(r["stream"], r["num_envs"]): r for r in results["streams"]}
@@ -350,11 +364,16 @@ def summary(res: dict) -> str:
         if stream == "random":
             against = f"{res['random_over_policy_4096']:.2f} x the policy's env-steps/s"
         lines.append(f"| 4096 envs x 3 followers, {stream.replace('_', ' ')} | "
-                     f"{r['env_steps_per_s']:,.0f} env-steps/s, "
-                     f"{r['follower_substeps_per_s'] / 1e6:.1f} M follower-substeps/s | {against} |")
+                     f"{r['env_steps_per_s']:,.0f} env-steps/s | {against} |")
+    for r in res["methods"]:
+        roa = r["roa"]
+        lines.append(f"| integrator {r['method']} (rtol = atol = {r['tol']:g}): 4096 x 3 open loop; ROA of "
+                     f"{roa['samples']} draws at r = 0.125 | {r['env_steps_per_s']:,.0f} env-steps/s; "
+                     f"ROA {roa['seconds']:.1f} s | P(confined) {roa['fraction']:.3f} "
+                     f"[{roa['ci'][0]:.3f}, {roa['ci'][1]:.3f}] |")
     lines += [f"| full reset of {reset['num_envs']} lanes | {reset['unseeded_us_per_lane']:.1f} us per lane; "
               f"{reset['seeded_us_per_lane']:.1f} us with a seed (every lane's generator made again) | |",
-              f"| share of this core's arithmetic rate, open loop at 4096 x 3 | {_peaks(res)} | |"]
+              f"| share of one core's arithmetic rate, open loop at 4096 x 3 | {_peaks(res)} | |"]
     return "\n".join(lines)
 
 
@@ -412,11 +431,15 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes (about a minute)")
     p.add_argument("--out", default="results/throughput.json")
+    p.add_argument("--record", default=None, help="also write the run as a record (results/records/bench.json)")
     args = p.parse_args(argv)
     res = run(args.quick)
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w") as f:
         json.dump(res, f, indent=2, default=str)
+    if args.record:
+        command = "confine bench" + (" --quick" if args.quick else "")
+        write_record(args.record, {**provenance(command), "results": json.loads(json.dumps(res, default=str))})
     print(summary(res), "", table(res), sep="\n")
     print(f"\nJSON: {args.out}")
     return 0

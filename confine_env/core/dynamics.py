@@ -18,6 +18,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from confine_env.core.tableaus import METHODS, method_index
+
 __all__ = ["POW_GENERAL", "POW_INTEGER", "POW_HALF_INTEGER", "R2_FLOOR", "KernelParams", "Force", "power_mode",
            "inv_pow", "force", "repulsion", "follower_rhs", "rhs_rows", "kernel_args", "follower_derivative"]
 
@@ -42,6 +44,8 @@ class KernelParams(NamedTuple):
     coupled: bool
     rtol: float
     atol: float
+    method: int  # the Runge-Kutta method's number (confine_env.core.tableaus.method_index)
+    controller_root: int  # its step-size controller's root of the error ratio
 
 
 def power_mode(alpha: float) -> tuple[int, int]:
@@ -135,14 +139,17 @@ def rhs_rows(y, lx, ly, out, o, b0, b1, P):
                         out[o + 3, i, b] -= w * (cp * y[1, j, b] + cv * y[3, j, b])
 
 
-def kernel_args(physics, n_followers: int, rtol: float, atol: float) -> KernelParams:
-    """The kernel's parameters for a :class:`~confine_env.core.params.Physics` and N followers."""
+def kernel_args(physics, n_followers: int, rtol: float, atol: float, method: str = "dopri5") -> KernelParams:
+    """The kernel's parameters for a :class:`~confine_env.core.params.Physics`, N followers, the
+    tolerances and the Runge-Kutta ``method`` (a key of :data:`confine_env.core.tableaus.METHODS`)."""
     mode, n = power_mode(physics.alpha)
+    index = method_index(method)
     return KernelParams(A=float(physics.A), k=float(physics.k), power_mode=mode, power_n=n,
                         alpha=float(physics.alpha), laplacian=physics.laplacian(n_followers),
                         consensus_position_gain=float(physics.consensus_position_gain),
                         consensus_velocity_gain=float(physics.consensus_velocity_gain),
-                        coupled=bool(physics.coupled), rtol=float(rtol), atol=float(atol))
+                        coupled=bool(physics.coupled), rtol=float(rtol), atol=float(atol),
+                        method=index, controller_root=METHODS[method].controller_root)
 
 
 @_jit

@@ -155,7 +155,8 @@ class BatchEngine:
         scales = observation_scales(scenario, encoding, max_followers)
         self.obs_size = observation_size(n, m, scales.slots)
         self.state_size = state_size(n, m)
-        self.kernel_args = kernels.kernel_args(scenario.physics, n, scenario.integrator.rtol, scenario.integrator.atol)
+        integrator = scenario.integrator
+        self.kernel_args = kernels.kernel_args(scenario.physics, n, integrator.rtol, integrator.atol, integrator.method)
         series = scenario.trajectory.series()
         self._python_target = series is None  # a Python trajectory: evaluated outside the compiled step
         self._config = _StepConfig(float(scenario.dt), float(scenario.T), int(scenario.max_steps),

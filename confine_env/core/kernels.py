@@ -10,12 +10,14 @@ so LLVM vectorises the loops across episodes. A single environment is the case `
 Leader. Over one control interval the leader moves at constant velocity ``u`` (zero-order
 hold), so its path is exactly ``p_l(t0 + s) = p_l(t0) + u s``.
 
-Integrator. Dormand-Prince 5(4) with an embedded error estimate and a step-size controller per
-lane (``h <- h * clip(SAFETY q^(-1/4), MAX_SHRINK, MAX_GROWTH)`` for error ratio q: the exponent
-1/4 instead of the textbook 1/5 is slightly more cautious and costs two square roots instead of a
-``pow``). Each lane takes as many substeps as its own error demands (many in close passes, few in
-ordinary motion). The suggested substep ``h[b]`` is carried from one interval to the next (it is
-part of the episode state).
+Integrator. An explicit embedded Runge-Kutta pair of :mod:`confine_env.core.tableaus`, chosen by
+``Integrator.method``: Dormand-Prince 5(4) (the default) or 8(5,3). Each lane has its own
+step-size controller, ``h <- h * clip(SAFETY q^(-1/root), MAX_SHRINK, MAX_GROWTH)`` for error
+ratio q (the maximum over components and followers), with root 4 for DOPRI5 (more cautious than
+the textbook 5, and two square roots instead of a ``pow``) and 8 for DOP853. Each lane takes as
+many substeps as its own error demands (many in close passes, few in ordinary motion). The
+suggested substep ``h[b]`` is carried from one interval to the next (it is part of the episode
+state).
 
 Scheduling. Lanes are integrated ``_BLOCK`` at a time, each in a slot of the block's work arrays,
 all slots advancing together through the same vectorised arithmetic, one substep at a time. A
@@ -23,8 +25,8 @@ lane that finishes its interval hands its slot to the next waiting lane at once,
 close pass holds back no other. Two paths do the arithmetic: for uncoupled followers, one leader
 and integer alpha (the paper's setting) each follower's seven stages stay in registers; coupled
 followers, several leaders and other alpha go stage-major, each stage one pass over all followers
-(the consensus term needs every follower's stage value). Both steps are generated from the
-method's tableau (:mod:`confine_env.core.rk_codegen`) and perform each lane's floating-point
+(the consensus term needs every follower's stage value). Both steps of every method are generated
+from its tableau (:mod:`confine_env.core.rk_codegen`) and perform each lane's floating-point
 operations in the same order, so they agree bit for bit, and a lane's arithmetic never depends on
 the other lanes or on its slot: lane b of a batch is bit-identical to the same episode simulated
 alone, with or without threads.
@@ -35,13 +37,12 @@ here.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numba
 import numpy as np
 
-from confine_env.core._rk_steps import dopri5_registers, dopri5_stages
+from confine_env.core._rk_steps import STORED_STAGES, substep
 from confine_env.core.dynamics import (
     POW_GENERAL,
     POW_HALF_INTEGER,
@@ -58,8 +59,13 @@ from confine_env.core.dynamics import (
     repulsion,
     rhs_rows,
 )
-from confine_env.core.rk_support import CARRIED, Z_ROWS, stage_leader, to_rows
-from confine_env.core.tableaus import DOPRI5
+from confine_env.core.rk_support import (
+    CARRIED,
+    Z_ROWS,
+    stage_leader,
+    step_factor,
+    to_rows,
+)
 
 __all__ = [
     "POW_GENERAL",
@@ -83,12 +89,7 @@ __all__ = [
 
 STATUS_OK, STATUS_FAILED = 0, 1
 
-# Step-size controller: h <- h * clip(SAFETY q^(-1/4), MAX_SHRINK, MAX_GROWTH) for error ratio q.
-SAFETY = 0.9
-MAX_GROWTH = 5.0
-MAX_SHRINK = 0.2
 MIN_STEP_FRACTION = 1e-13  # a lane whose step falls below this fraction of dt has failed
-_ERR_FLOOR = 1e-300  # an error estimate of exactly 0 grows the step by MAX_GROWTH, not 1/0
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
@@ -101,8 +102,6 @@ _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 FLOPS_PER_FOLLOWER_SUBSTEP = 6 * 25 + 4 * 46 + 5 * 6 + 4 * 15
 _BLOCK = 64  # slots integrated together: a block's work arrays stay in the L1 cache for small N
 _FRESH_PASS = 16  # stage-major path: refilled slots' first stages in one pass over all when >= 1 / this
-_STORED_STAGES = DOPRI5.stages - 2  # the stage-major step's stages between the first and the last
-_step_registers, _step_stages = dopri5_registers, dopri5_stages  # the method of every scenario today
 
 
 class IntervalArrays(NamedTuple):
@@ -140,12 +139,6 @@ class _Rows(NamedTuple):
     KS: np.ndarray
     lx: np.ndarray
     ly: np.ndarray
-
-
-@numba.njit(inline="always")
-def _step_factor(q):
-    """The controller: the next step is ``h * clip(SAFETY q^(-1/4), MAX_SHRINK, MAX_GROWTH)``."""
-    return min(MAX_GROWTH, max(MAX_SHRINK, SAFETY / math.sqrt(math.sqrt(max(q, _ERR_FLOOR)))))
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -198,12 +191,12 @@ def _integrate_lanes(lanes, dt, P, max_substeps, lo, hi):
     fol, h, status, substeps = lanes.fol, lanes.h, lanes.status, lanes.substeps
     N, M, W = fol.shape[1], lanes.leader_pos.shape[1], _BLOCK
     registers = not P.coupled and M == 1 and P.power_mode == POW_INTEGER
-    F, rtol, atol = force(P), P.rtol, P.atol
+    F = force(P)
     Z = np.empty((N, Z_ROWS, W))
     ZS = np.empty((N, Z_ROWS, W))
     Ns = 0 if registers else N  # the stage-major path's row-major copies and its stored stages
     rows = _Rows(np.empty((4, Ns, W)), np.empty((4, Ns, W)), np.empty((Z_ROWS, Ns, W)),
-                 np.empty((_STORED_STAGES, 4, Ns, W)), np.empty((M, W)), np.empty((M, W)))
+                 np.empty((STORED_STAGES, 4, Ns, W)), np.empty((M, W)), np.empty((M, W)))
     L = np.empty((4, M, W))
     tau = np.empty(W)
     hs = np.empty(W)
@@ -225,17 +218,14 @@ def _integrate_lanes(lanes, dt, P, max_substeps, lo, hi):
     while nb > 0:
         for s in range(nb):
             hs[s] = min(hl[s], dt - tau[s])
-        if registers:
-            _step_registers(Z, ZS, L, tau, hs, nb, F, rtol, atol)
-        else:
-            _step_stages(Z, ZS, rows.Y, rows.K0, rows.YS, rows.KS, L, rows.lx, rows.ly, tau, hs, nb, P)
+        substep(Z, ZS, L, tau, hs, nb, F, rows, P, registers)
         for s in range(nb):
             err[s] = 0.0
         for i in range(N):
             for s in range(nb):
                 err[s] = max(err[s], ZS[i, 8, s])
         for s in range(nb):
-            fac[s] = _step_factor(err[s])
+            fac[s] = step_factor(err[s], P.controller_root)
         for s in range(nb):
             if not err[s] <= 1.0:  # rejected: the slot keeps its state and first stage
                 for i in range(N):

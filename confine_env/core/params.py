@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from confine_env.core.tableaus import METHODS
 from confine_env.core.trajectories import Circle, Trajectory
 
 __all__ = ["Physics", "Integrator", "Leader", "RewardOptions", "Robot", "Scenario", "GRAPH_NAMES", "check_range",
@@ -165,20 +166,26 @@ def orbit_radius(R: float, omega: float, dt: float) -> float:
 
 @dataclass(frozen=True)
 class Integrator:
-    """Error control of the follower integrator (Dormand-Prince 5(4), :mod:`confine_env.core.kernels`).
+    """The follower integrator: an explicit embedded Runge-Kutta pair with error control per lane
+    (:mod:`confine_env.core.kernels`).
 
     Attributes:
+        method: the Runge-Kutta pair, a key of :data:`confine_env.core.tableaus.METHODS`:
+            ``"dopri5"`` (Dormand-Prince 5(4)) or ``"dop853"`` (Dormand-Prince 8(5,3)) [-].
         rtol: relative error tolerance per integrator substep [-].
         atol: absolute error tolerance per integrator substep [length, length / time].
         max_substeps: substeps (accepted plus rejected) in one control interval after which the
             lane fails and its episode ends with ``termination_reason`` "integration_failed" [-].
     """
 
+    method: str = "dopri5"
     rtol: float = 1e-10
     atol: float = 1e-10
     max_substeps: int = 200_000
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {sorted(METHODS)}, got {self.method!r}")
         check_range("rtol", self.rtol, 1e-14, 1e-2)
         check_range("atol", self.atol, 1e-16, None)
         check_range("max_substeps", self.max_substeps, 1, 10**9, integer=True)

@@ -38,15 +38,26 @@ layouts, and why there are two, are explained in :mod:`confine_env.core.rk_suppo
 import numba
 
 from confine_env.core.dynamics import POW_INTEGER, follower_rhs, rhs_rows
-from confine_env.core.rk_support import Z_ROWS, error_ratio, from_rows, stage_leader, to_rows
+from confine_env.core.rk_support import Z_ROWS, error_ratio, error_ratio_pair, from_rows, stage_leader, to_rows
 
 __all__ = [{names}]
+
+STORED_STAGES = {stored}  # the most stages a stage-major step keeps between its first and its last
 '''
 
 
 def _sum(terms: list[tuple[float, str]]) -> str:
     """``a_0 * k_0 + a_1 * k_1 + ...`` over the non-zero coefficients, in stage order."""
     return " + ".join(f"{coef!r} * {value}" for coef, value in terms if coef != 0.0)
+
+
+def _error(t: Tableau, values: list[str], y0: str, y1: str) -> str:
+    """One component's error ratio, from the stage values ``values`` (one per stage)."""
+    err = _sum(list(zip(t.e, values)))
+    if t.e_low is None:
+        return f"error_ratio(abs(h * ({err})), {y0}, {y1}, rtol, atol)"
+    low = _sum(list(zip(t.e_low, values)))
+    return f"error_ratio_pair(abs(h * ({err})), abs(h * ({low})), {y0}, {y1}, rtol, atol)"
 
 
 def _check(t: Tableau) -> None:
@@ -87,8 +98,7 @@ def {t.name}_registers(Z, ZS, L, tau, hs, nb, F, rtol, atol):
     out.append(f"            k{last}_0, k{last}_1, k{last}_2, k{last}_3 = follower_rhs((z0, z1, z2, z3), lx, ly, F, "
                "POW_INTEGER)")
     for c in _COMPONENTS:
-        err = _sum([(e, f"k{m}_{c}") for m, e in enumerate(t.e)])
-        out.append(f"            q{c} = error_ratio(abs(h * ({err})), y{c}, z{c}, rtol, atol)")
+        out.append(f"            q{c} = {_error(t, [f'k{m}_{c}' for m in range(s)], f'y{c}', f'z{c}')}")
     out.append("            ZS[i, 0, s], ZS[i, 1, s], ZS[i, 2, s], ZS[i, 3, s] = z0, z1, z2, z3")
     out.append(f"            ZS[i, 4, s], ZS[i, 5, s], ZS[i, 6, s], ZS[i, 7, s] = k{last}_0, k{last}_1, k{last}_2, "
                f"k{last}_3")
@@ -134,22 +144,46 @@ def {t.name}_stages(Z, ZS, Y, K0, YS, KS, L, lx, ly, tau, hs, nb, P):
     out.append("            h = hs[b]")
     for c in _COMPONENTS:
         stage_values = [f"{name}[{c}, i, b]" for name in names] + [f"YS[{4 + c}, i, b]"]  # the last stage: rows 4-7
-        err = _sum(list(zip(t.e, stage_values)))
-        out.append(f"            q{c} = error_ratio(abs(h * ({err})), Y[{c}, i, b], YS[{c}, i, b], rtol, atol)")
+        out.append(f"            q{c} = {_error(t, stage_values, f'Y[{c}, i, b]', f'YS[{c}, i, b]')}")
     out.append("            YS[8, i, b] = max(max(q0, q1), max(q2, q3))")
     out.append("    from_rows(YS, ZS, Z_ROWS, nb)")
     return "\n".join(out) + "\n"
 
 
+_DISPATCH = '''
+
+@numba.njit(inline="always", error_model="numpy")
+def substep(Z, ZS, L, tau, hs, nb, F, rows, P, registers):
+    """One substep of every slot ``< nb`` by the method numbered ``P.method`` (its position in
+    :data:`confine_env.core.tableaus.METHODS`), in the register layout or the stage-major one
+    (``rows`` holds the latter's row-major copies and stages)."""'''
+
+
+def _dispatch() -> str:
+    out = [_DISPATCH]
+    for m, t in enumerate(METHODS.values()):
+        out += [f"    {'if' if m == 0 else 'elif'} P.method == {m}:",
+                "        if registers:",
+                f"            {t.name}_registers(Z, ZS, L, tau, hs, nb, F, P.rtol, P.atol)",
+                "        else:",
+                f"            {t.name}_stages(Z, ZS, rows.Y, rows.K0, rows.YS, rows.KS, L, rows.lx, rows.ly, tau, "
+                "hs, nb, P)"]
+    return "\n".join(out) + "\n"
+
+
 def generate() -> str:
-    """The source of ``_rk_steps.py``: both steps of every method of :data:`METHODS`."""
-    names = []
+    """The source of ``_rk_steps.py``: both steps of every method of :data:`METHODS`, and the
+    dispatch on the method's number."""
+    names = ["STORED_STAGES", "substep"]
     body = []
     for t in METHODS.values():
         _check(t)
         names += [f"{t.name}_registers", f"{t.name}_stages"]
         body += [_registers(t), _stages(t)]
-    return _HEADER.format(names=", ".join(f'"{n}"' for n in names)) + "".join(body)
+    stored = max(t.stages - 2 for t in METHODS.values())
+    return (_HEADER.format(names=", ".join(f'"{n}"' for n in names), stored=stored) + "".join(body)
+            + _dispatch())
+
 
 
 if __name__ == "__main__":

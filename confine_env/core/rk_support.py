@@ -14,13 +14,36 @@ only, and the register steps' in the first only (the performance page has the me
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
-__all__ = ["Z_ROWS", "CARRIED", "error_ratio", "stage_leader", "to_rows", "from_rows"]
+__all__ = ["Z_ROWS", "CARRIED", "SAFETY", "MAX_GROWTH", "MAX_SHRINK", "error_ratio", "error_ratio_pair",
+           "step_factor", "stage_leader", "to_rows", "from_rows"]
 
 Z_ROWS = 9
 CARRIED = 8  # rows a slot carries from substep to substep: its state and first stage
+
+# Step-size controller: h <- h * clip(SAFETY q^(-1/root), MAX_SHRINK, MAX_GROWTH) for error ratio q.
+SAFETY = 0.9
+MAX_GROWTH = 5.0
+MAX_SHRINK = 0.2
+ERR_FLOOR = 1e-300  # an error estimate of exactly 0 grows the step by MAX_GROWTH, not 1/0
+
+
+@numba.njit(inline="always")
+def step_factor(q, root):
+    """The controller's factor ``clip(SAFETY q^(-1/root), MAX_SHRINK, MAX_GROWTH)``; roots 4 and 8
+    (DOPRI5's and DOP853's) by square roots, which are cheaper than ``pow``."""
+    q = max(q, ERR_FLOOR)
+    if root == 4:
+        r = math.sqrt(math.sqrt(q))
+    elif root == 8:
+        r = math.sqrt(math.sqrt(math.sqrt(q)))
+    else:
+        r = q ** (1.0 / root)
+    return min(MAX_GROWTH, max(MAX_SHRINK, SAFETY / r))
 
 
 @numba.njit(inline="always")
@@ -28,6 +51,18 @@ def error_ratio(e, y0, y1, rtol, atol):
     """One component's error ratio ``e / (atol + rtol max(|y0|, |y1|))``; inf if it or the new
     value ``y1`` is not finite (so the step is rejected and shrunk)."""
     q = e / (atol + rtol * max(abs(y0), abs(y1)))
+    return np.inf if not (q < np.inf) or not (abs(y1) < np.inf) else q
+
+
+@numba.njit(inline="always")
+def error_ratio_pair(e, e_low, y0, y1, rtol, atol):
+    """DOP853's combined error ratio of one component, ``q^2 / sqrt(q^2 + 0.01 q_low^2)`` for the
+    ratios ``q`` of the 5th-order estimate ``e`` and ``q_low`` of the 3rd-order ``e_low`` (Hairer's
+    dop853.f takes the same combination of whole-vector norms); inf if it or ``y1`` is not finite."""
+    scale = atol + rtol * max(abs(y0), abs(y1))
+    q, q_low = e / scale, e_low / scale
+    d = q * q + 0.01 * (q_low * q_low)
+    q = 0.0 if d == 0.0 else q * q / math.sqrt(d)
     return np.inf if not (q < np.inf) or not (abs(y1) < np.inf) else q
 
 

@@ -106,7 +106,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
     ``init_radius``, ``dt``, ``horizon``, ``trajectory``), its groups
     :class:`~confine_env.core.params.Leader` (``omega``, ``leader_max_speed``, ``residual``, ...),
     :class:`~confine_env.core.params.RewardOptions` (``tracking_penalty``, ...),
-    :class:`~confine_env.core.params.Integrator` (``rtol``, ``atol``, ``max_substeps``) and
+    :class:`~confine_env.core.params.Integrator` (``method``, ``rtol``, ``atol``, ``max_substeps``) and
     :class:`~confine_env.core.params.Robot` (``robot_heading_kp``, ...; with ``follower_model="unicycle"``).
     Their defaults are the table in :mod:`confine_env.core.scenarios`. An unknown keyword raises
     ``TypeError``; a value out of range raises ``ValueError`` naming the parameter and its range.

@@ -15,6 +15,7 @@ from benchmarks.reference import closest_leader_distance, reference_interval
 from confine_env.core import kernels
 from confine_env.core.engine import reason_name
 from confine_env.core.params import Physics
+from confine_env.core.tableaus import METHODS
 
 TOL = 1e-6
 
@@ -229,12 +230,13 @@ def test_lanes_needing_many_substeps_leave_the_others_bit_identical(M):
         assert h1[0] == results[0][1][b] and n1[0] == results[0][2][b]
 
 
-def test_register_path_is_bit_identical_to_the_stage_major_path():
+@pytest.mark.parametrize("method", sorted(METHODS))
+def test_register_path_is_bit_identical_to_the_stage_major_path(method):
     """Uncoupled followers take the register path; a zero coupling forces the stage-major one,
     which does the same arithmetic in another order of loops."""
     B, N = 100, 3
     fol, lead, vel = mixed_batch(B, N, 5)
-    fast = kernels.kernel_args(Physics(), N, 1e-10, 1e-10)
+    fast = kernels.kernel_args(Physics(), N, 1e-10, 1e-10, method)
     staged = fast._replace(coupled=True, laplacian=np.zeros((N, N)))
     out = []
     for args in (fast, staged):

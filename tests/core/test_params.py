@@ -37,8 +37,8 @@ def test_documented_defaults_equal_code(source):
         for field, row in table.items():
             assert math.isclose(_value(row[name]), float(flat[field]), rel_tol=1e-5), (name, field, row[name])
     not_numeric = {"name", "trajectory", "horizon", "residual", "keepout_filter", "terminate_on_violation",
-                   "terminate_on_keepout", "terminate_on_leash", "graph", "robot_max_speed", "robot_max_turn_rate",
-                   "robot_heading_reference"}
+                   "terminate_on_keepout", "terminate_on_leash", "graph", "method", "robot_max_speed",
+                   "robot_max_turn_rate", "robot_heading_reference"}
     numeric = set(flat_parameters(make_scenario("case1"))) - not_numeric
     assert numeric == set(table)  # every numeric parameter is documented, under its flat keyword
 

@@ -61,6 +61,7 @@ def test_a_tableau_that_breaks_its_rules_is_refused(change, match):
 
 
 def test_a_method_that_is_not_fsal_is_not_generated():
-    heun = Tableau(name="heun", order=2, c=(0.0, 1.0), a=((1.0,),), b=(0.5, 0.5), e=(0.5, -0.5), fsal=False)
+    heun = Tableau(name="heun", order=2, c=(0.0, 1.0), a=((1.0,),), b=(0.5, 0.5), e=(0.5, -0.5), fsal=False,
+                  controller_root=2)
     with pytest.raises(ValueError, match="only FSAL methods"):
         rk_codegen._check(heun)

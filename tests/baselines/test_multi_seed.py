@@ -1,0 +1,31 @@
+"""The multi-seed aggregates are rliable's, computed on the numbers given (checked against the
+definitions on small cases), and a record renders into its table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rliable")
+
+from baselines.multi_seed import aggregate  # noqa: E402
+
+
+def test_iqm_mean_and_probability_of_improvement_follow_their_definitions():
+    success = [0.9, 0.95, 0.5, 0.99, 0.8, 0.7, 0.85, 0.6]
+    per_seed = [{"success": s, "r50": 0.3 + 0.01 * i} for i, s in enumerate(success)]
+    agg = aggregate(per_seed, {"success": 0.75, "r50": 0.118})
+    ordered = np.sort(success)
+    assert agg["success"]["iqm"] == pytest.approx(ordered[2:6].mean())  # the middle half of 8 runs
+    assert agg["success"]["mean"] == pytest.approx(np.mean(success))
+    lo, hi = agg["success"]["iqm_ci"]
+    assert lo < agg["success"]["iqm"] < hi
+    # P(X > Y) against one baseline run: the share of seeds above it, ties counting one half
+    assert agg["success"]["probability_of_improvement"] == pytest.approx(np.mean(np.array(success) > 0.75))
+    assert agg["r50"]["probability_of_improvement"] == 1.0
+
+
+def test_a_seed_without_r50_counts_as_zero_not_as_missing():
+    per_seed = [{"success": 0.1, "r50": None}, {"success": 0.9, "r50": 0.3}, {"success": 0.8, "r50": 0.2}]
+    agg = aggregate(per_seed, {"success": 0.3, "r50": 0.118})
+    assert agg["r50"]["mean"] == pytest.approx(0.5 / 3)

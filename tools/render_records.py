@@ -1,0 +1,175 @@
+"""Render the docs' result tables from the recorded runs in ``results/records/``.
+
+A page marks a table with ``<!-- record:NAME -->`` (or ``<!-- record:NAME:VIEW -->`` for one of
+several views of a record) and ``<!-- /record -->``; what lies between is rendered from
+``results/records/NAME.json``, never typed by hand.
+
+    python tools/render_records.py           # rewrite the marked tables of every page
+    python tools/render_records.py --check   # exit 1, naming each table that differs from its record
+
+``tests/test_records.py`` runs the check, so a page that no longer says what its record says fails CI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # run as a script from anywhere: benchmarks/ is importable
+RECORDS = ROOT / "results" / "records"
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+_BLOCK = re.compile(r"(<!-- record:(?P<name>[\w.-]+)(?::(?P<view>\w+))? -->\n)(?P<body>.*?)(<!-- /record -->)", re.S)
+
+
+def _interval(value: float | None, ci: list[float] | None = None, digits: int = 3) -> str:
+    if value is None:
+        return "n/a"
+    return f"{value:.{digits}f}" + ("" if ci is None else f" [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]")
+
+
+def _improvement(metric: dict) -> str:
+    return _interval(metric["probability_of_improvement"], metric["probability_of_improvement_ci"], 2)
+
+
+def render_multi_seed(record: dict, view: str | None = None) -> str:
+    """The per-seed rows, rliable's aggregates, the shipped model and the baseline; with view
+    ``brief`` one row of aggregates (the README's)."""
+    agg, seeds = record["aggregate"], record["per_seed"]
+    if view == "brief":
+        shipped = record["shipped"]
+        return "\n".join([
+            "| recipe | training seeds | held-out success, IQM (95% CI) | r50, IQM (95% CI) | "
+            "P(a seed beats the baseline) | shipped model: success, r50 | baseline: success, r50 |",
+            "|---|---|---|---|---|---|---|",
+            f"| `{record['model']}` | {', '.join(str(s['seed']) for s in seeds)} | "
+            f"{_interval(agg['success']['iqm'], agg['success']['iqm_ci'])} | "
+            f"{_interval(agg['r50']['iqm'], agg['r50']['iqm_ci'])} | {_improvement(agg['success'])}, "
+            f"{_improvement(agg['r50'])} | {_interval(shipped['success'])}, {_interval(shipped['r50'])} | "
+            f"`{record['baseline']['spec']}`: {_interval(record['baseline']['success'])}, "
+            f"{_interval(record['baseline']['r50'])} |"]) + "\n"
+    if view is not None:
+        raise ValueError(f"a multi-seed record has the views brief and the full table, not {view!r}")
+    p = record["protocol"]
+    lines = ["| | held-out success (95% CI) | r50 |", "|---|---|---|"]
+    for s in seeds:
+        lines.append(f"| seed {s['seed']} | {_interval(s['success'], s['success_ci'])} | {_interval(s['r50'])} |")
+    n = len(seeds)
+    lines += [f"| **IQM over {n} seeds** (stratified bootstrap 95% CI) | "
+              f"**{_interval(agg['success']['iqm'], agg['success']['iqm_ci'])}** | "
+              f"**{_interval(agg['r50']['iqm'], agg['r50']['iqm_ci'])}** |",
+              f"| mean over {n} seeds (95% CI) | {_interval(agg['success']['mean'], agg['success']['mean_ci'])} | "
+              f"{_interval(agg['r50']['mean'], agg['r50']['mean_ci'])} |",
+              f"| P(a seed beats the baseline) (95% CI) | {_improvement(agg['success'])} | "
+              f"{_improvement(agg['r50'])} |",
+              f"| shipped `{Path(record['shipped']['spec']).name}` | "
+              f"{_interval(record['shipped']['success'], record['shipped']['success_ci'])} | "
+              f"{_interval(record['shipped']['r50'])} |",
+              f"| baseline `{record['baseline']['spec']}` | "
+              f"{_interval(record['baseline']['success'], record['baseline']['success_ci'])} | "
+              f"{_interval(record['baseline']['r50'])} |",
+              "",
+              f"Success: {p['episodes']} Case 1 episodes from the 0.125 ball (env seeds {p['episode_seed']}.."
+              f"{p['episode_seed'] + p['episodes'] - 1}); r50: {p['roa_samples']} draws per radius (seed "
+              f"{p['roa_seed']:,}). Recorded by `{record['command']}` at commit `{(record['commit'] or '?')[:10]}` "
+              f"on {record['date']}."]
+    return "\n".join(lines) + "\n"
+
+
+def render_work_precision(record: dict, view: str | None = None) -> str:
+    """Every row of the work-precision run, then the peer closest to us per workload."""
+    z = record["sizes"]
+    lines = ["| workload | solver | rtol = atol | us per lane-interval | max error over one interval | "
+             "max trajectory deviation |", "|---|---|---|---|---|---|"]
+    for r in record["rows"]:
+        if r["note"]:
+            lines.append(f"| {r['workload']} | {r['solver']} | | | | {r['note']} |")
+            continue
+        lines.append(f"| {r['workload']} | {r['solver']} | {r['tol']:g} | {r['us_per_lane_interval']:.3g} | "
+                     f"{r['interval_error']:.1e} | {r['trajectory_error']:.1e} |")
+    lines += ["", "| workload | the peer closest to us (its interval error) | its time over ours at that error |",
+              "|---|---|---|"]
+    for name, c in record["closest_peer"].items():
+        q = c["peer"]
+        lines.append(f"| {name} | {q['solver']} at {q['tol']:g} ({q['interval_error']:.1e}) | {c['ratio']:.1f} |")
+    lines += ["", f"Time: {z['lanes']} lanes over {z['time_intervals']} intervals, one thread; errors: "
+              f"{z['error_lanes']} lanes over {z['error_intervals']} intervals against scipy's DOP853 at rtol = 1e-13, "
+              f"atol = 1e-15. Recorded by `{record['command']}` ({record['wall_s'] / 60:.1f} min) at commit "
+              f"`{(record['commit'] or '?')[:10]}` on {record['date']}, {record['processor']}."]
+    return "\n".join(lines) + "\n"
+
+
+def render_bench(record: dict, view: str | None = None) -> str:
+    """``confine bench``'s summary (the README's speed table), or with view ``tables`` its full tables."""
+    from benchmarks.throughput import summary, table
+
+    results = dict(record["results"])
+    results["cartpole_vector"] = {int(k): v for k, v in results["cartpole_vector"].items()}  # JSON keys are str
+    if view not in (None, "summary", "tables"):
+        raise ValueError(f"record bench has the views summary and tables, not {view!r}")
+    return ((table if view == "tables" else summary)(results) + "\n\n" + f"Recorded by `{record['command']}` at commit "
+            f"`{(record['commit'] or '?')[:10]}` on {record['date']}, {record['processor']}, one thread.\n")
+
+
+def render_accuracy(record: dict, view: str | None = None) -> str:
+    """``benchmarks.accuracy``'s table."""
+    from benchmarks.accuracy import table
+
+    return (table(record["rows"]) + "\n\n" + f"Recorded by `{record['command']}` at commit "
+            f"`{(record['commit'] or '?')[:10]}` on {record['date']}.\n")
+
+
+RENDERERS = {"accuracy": render_accuracy, "seeds_": render_multi_seed, "work_precision": render_work_precision,
+             "bench": render_bench}
+
+
+def render(name: str, view: str | None = None) -> str:
+    path = RECORDS / f"{name}.json"
+    if not path.exists():
+        raise FileNotFoundError(f"a page marks record {name!r}, but {path} does not exist")
+    record = json.loads(path.read_text())
+    for prefix, renderer in RENDERERS.items():
+        if name.startswith(prefix):
+            return renderer(record, view)
+    raise ValueError(f"no renderer for record {name!r} (known prefixes: {sorted(RENDERERS)})")
+
+
+def rendered(text: str) -> str:
+    """``text`` with every marked table rendered from its record."""
+    return _BLOCK.sub(lambda m: m.group(1) + render(m.group("name"), m.group("view")) + m.group(5), text)
+
+
+def differences(pages: list[Path] = PAGES) -> list[str]:
+    """The marked tables that differ from their records, as ``page: record NAME``."""
+    out = []
+    for page in pages:
+        text = page.read_text()
+        for m in _BLOCK.finditer(text):
+            if m.group("body") != render(m.group("name"), m.group("view")):
+                out.append(f"{page.relative_to(ROOT)}: record {m.group('name')}")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--check", action="store_true", help="report differences instead of rewriting")
+    args = p.parse_args(argv)
+    if args.check:
+        diff = differences()
+        for line in diff:
+            print(f"differs from its record: {line}", file=sys.stderr)
+        return 1 if diff else 0
+    for page in PAGES:
+        text = page.read_text()
+        new = rendered(text)
+        if new != text:
+            page.write_text(new)
+            print(f"rendered {page.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
