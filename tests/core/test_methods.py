@@ -52,11 +52,13 @@ def test_dop853_error_weights_vanish_on_what_both_of_their_rules_integrate():
     assert max(map(abs, t.e)) > 0.01 and max(map(abs, t.e_low)) > 0.01
 
 
+@pytest.mark.parametrize("layout", ["registers", "stages"])
 @pytest.mark.parametrize("name", sorted(METHODS))
-def test_each_method_matches_dop853_in_close_passes_and_converges(name):
-    """One interval of 40 lanes, a fifth in head-on close passes at alpha = 10: the error shrinks
-    with the tolerance and stays within 30 tol at 1e-8 and 1e-10 (the local error per substep is what the
-    tolerance bounds; a close pass takes many) (the reference: scipy's DOP853)."""
+def test_each_method_matches_dop853_in_close_passes_and_converges(name, layout):
+    """One interval of 40 lanes, a fifth in head-on close passes at alpha = 10, on either memory
+    layout (a zero coupling forces the stage-major one): the error shrinks with the tolerance and
+    stays within 30 tol at 1e-8 and 1e-10 (the tolerance bounds the local error per substep, and a
+    close pass takes many). The reference is scipy's DOP853."""
     B, N = 40, 3
     fol, lead, vel = mixed_batch(B, N, 11)
     physics = Physics()
@@ -66,6 +68,8 @@ def test_each_method_matches_dop853_in_close_passes_and_converges(name):
     for tol in (1e-6, 1e-8, 1e-10):
         state, h = fol.copy(), np.full(B, 0.02)
         args = kernels.kernel_args(physics, N, tol, tol, name)
+        if layout == "stages":
+            args = args._replace(coupled=True, laplacian=np.zeros((N, N)))
         status, _ = kernels.integrate_interval(state, lead, vel, 0.02, h, args)
         assert not status.any()
         errors.append(float(np.abs(state - ref).max()))
@@ -97,3 +101,8 @@ def test_the_controller_takes_the_methods_root_of_the_error_ratio(root):
     for q in (1e-9, 0.3, 1.0, 7.0, 1e6, 0.0):
         expected = min(MAX_GROWTH, max(MAX_SHRINK, SAFETY / max(q, 1e-300) ** (1.0 / root)))
         assert step_factor(q, root) == pytest.approx(expected, rel=1e-14)
+
+
+def test_the_kernel_refuses_a_method_it_does_not_have():
+    with pytest.raises(ValueError, match=r"method must be one of \['dop853', 'dopri5'\], got 'rk4'"):
+        kernels.kernel_args(Physics(), 3, 1e-10, 1e-10, "rk4")

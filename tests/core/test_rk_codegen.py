@@ -54,6 +54,8 @@ def test_dopri5_satisfies_its_order_conditions_up_to_five():
     ({"b": DOPRI5.b[:-1]}, "the same 7 stages"),
     ({"a": (*DOPRI5.a[:-1], (*DOPRI5.a[-1][:-1], 0.5))}, "FSAL"),
     ({"a": ((0.2, 0.1), *DOPRI5.a[1:])}, "explicit method"),
+    ({"e_low": (0.0,) * 6}, "e_low must have one weight per stage"),
+    ({"controller_root": 0}, "controller_root must be a positive integer"),
 ])
 def test_a_tableau_that_breaks_its_rules_is_refused(change, match):
     with pytest.raises(ValueError, match=match):
