@@ -22,8 +22,8 @@ class OpenLoopLeader:
     SB3's tutorials), it reads the step from the observation (:mod:`agents.path_index`) and plays
     the same action, or raises if the observation is on no step of its path. Actions are the
     secant velocities of the closed-form path, so the leader is exactly on it at every control
-    instant; they are float64 (a float32 action would move the leader off the path by about 1e-8
-    per step).
+    instant; they are float64, as the env's action space is (rounded to float32 they would cut
+    into the keep-out circle, which the chords clear by about 1e-9 R).
 
     Args:
         scenario: the task (its T, dt, R, trajectory and speed bound are used).

@@ -17,14 +17,16 @@ Definition: followers within R and leader keep-out, at every control instant and
 chord) with a Wilson 95% interval, mean and max tracking error (follower-target distance / R),
 keep-out violation time, and return. Output: a markdown table on stdout and in ``table.md``,
 ``results.json``, ``episodes.png`` (a few episodes side by side, in the target's frame) and
-``episode.gif`` (one episode of the last policy).
+``episode.gif`` (one episode of the last policy). ``--record PATH`` also writes the run's record
+(:mod:`benchmarks.records`: the command, the commit and the rows), from which the README's table
+is rendered.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import shlex
 import sys
 from dataclasses import asdict, dataclass
 
@@ -33,6 +35,7 @@ import numpy as np
 from agents.loading import policy_env_kwargs
 from agents.spec import parse_policy_spec
 from baselines.rollouts import run_episodes
+from benchmarks.records import provenance, write_record
 from confine_env.analysis.stats import wilson_interval
 
 SHIPPED_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_case1.zip")
@@ -78,16 +81,21 @@ def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, see
         recorded.append((spec.label, paths, sc))
     if out:
         os.makedirs(out, exist_ok=True)
-        with open(os.path.join(out, "results.json"), "w") as f:
-            json.dump({"scenario": scenario, "episodes": episodes, "seed": seed, "init_radius": init_radius,
-                       "results": [asdict(r) for r in rows]}, f, indent=2)
-        with open(os.path.join(out, "table.md"), "w") as f:
+        write_record(os.path.join(out, "results.json"), results_json(rows, scenario, episodes, seed, init_radius))
+        with open(os.path.join(out, "table.md.tmp"), "w") as f:  # then a rename: a kill leaves no half table
             f.write(format_table(rows) + "\n")
+        os.replace(os.path.join(out, "table.md.tmp"), os.path.join(out, "table.md"))
         if recorded:
             plot_episodes(recorded, os.path.join(out, "episodes.png"))
             if gif:
                 write_gif(recorded[-1], os.path.join(out, "episode.gif"))
     return rows
+
+
+def results_json(rows: list[Metrics], scenario: str, episodes: int, seed: int, init_radius: float | None) -> dict:
+    """The evaluation's settings and rows, as ``results.json`` and a record hold them."""
+    return {"scenario": scenario, "episodes": episodes, "seed": seed, "init_radius": init_radius,
+            "results": [asdict(r) for r in rows]}
 
 
 def format_table(rows: list[Metrics]) -> str:
@@ -194,6 +202,8 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     p.add_argument("--suite", choices=["generalization"], default=None,
                    help="run the held-out variants of baselines/generalization.py instead (open loop + POLICIES)")
     p.add_argument("--variant", action="append", default=None, help="with --suite: only this variant, repeatable")
+    p.add_argument("--record", default=None, metavar="PATH",
+                   help="also write the run's record here (results/records/evaluate.json renders the README's table)")
     return p
 
 
@@ -215,6 +225,10 @@ def main(argv: list[str] | None = None) -> int:
 
     rows = evaluate(specs, args.scenario, args.episodes, args.seed, args.init_radius, args.out,
                     gif=not args.no_gif, planner=parse_planner_options(args.planner), **extra)
+    if args.record:
+        command = "confine evaluate " + shlex.join(sys.argv[1:] if argv is None else argv)
+        write_record(args.record, {**provenance(command.strip()),
+                                   **results_json(rows, args.scenario, args.episodes, args.seed, args.init_radius)})
     print(format_table(rows))
     print(f"\n{args.episodes} episodes per policy, env seeds {args.seed}..{args.seed + args.episodes - 1}; "
           f"results in {args.out}/")

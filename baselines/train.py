@@ -31,6 +31,7 @@ from typing import Any
 import yaml
 
 from baselines.policy_kwargs import parse_policy_kwargs
+from confine_env import registered_id
 
 ENV_ID = "confine_env/Confine-v0"
 # Seed ranges, disjoint: training lanes are seeded seed .. seed + n_envs - 1; model selection
@@ -228,7 +229,9 @@ def _new_run(request: RunRequest) -> tuple[str, dict]:
         hp["n_envs"] = request.n_envs
     scenario = hp["env_kwargs"].get("scenario", "case1")
     run_dir = request.run_dir or os.path.join("runs", f"{request.algo}_{request.recipe or scenario}_s{request.seed}")
-    config = {"algo": request.algo, "seed": request.seed, "env_id": ENV_ID, "recipe": request.recipe,
+    # the id the model is played on (its fixed options are the ones it was trained with)
+    config = {"algo": request.algo, "seed": request.seed, "env_id": registered_id(hp["env_kwargs"]),
+              "recipe": request.recipe,
               "hyperparams": hp, "eval_episodes": request.eval_episodes,
               "checkpoint_every": request.checkpoint_every, "init_from": request.init_from}
     os.makedirs(run_dir, exist_ok=True)

@@ -1,6 +1,6 @@
 """confine-env: confinement control of damped double integrators by a repulsive leader.
 
-Importing the package registers ``confine_env/Confine-v0`` with Gymnasium. The package has four
+Importing the package registers the Gymnasium ids of :data:`REGISTERED_IDS`. The package has four
 layers (docs: development, "The package map"): :mod:`confine_env.core` (parameters, kernels,
 engine), then :mod:`confine_env.envs` (the Gymnasium, vector and PettingZoo envs),
 :mod:`confine_env.wrappers` (framework adapters) and :mod:`confine_env.analysis` (the averaged
@@ -21,20 +21,45 @@ from confine_env.core.params import Physics, Scenario
 from confine_env.core.scenarios import make_scenario, scenario_names
 
 __version__ = "0.1.0"
-__all__ = ["Physics", "Scenario", "make_scenario", "scenario_names", "register_envs", "__version__"]
+__all__ = ["Physics", "Scenario", "make_scenario", "scenario_names", "register_envs", "REGISTERED_IDS",
+           "registered_id", "MULTI_LEADER_ID", "__version__"]
+
+# Each Gymnasium id and the env options it fixes. ConfineResidual-v0 is the env the shipped
+# single-leader models were trained in (a correction of the paper's clockwise open loop, at half
+# weight), so that ``PPO.load(model)`` played on ``gym.make(<the id its card names>)`` is right.
+REGISTERED_IDS: dict[str, dict] = {
+    "confine_env/Confine-v0": {},
+    "confine_env/ConfineResidual-v0": {"residual": -1, "residual_scale": 0.5},
+}
 
 
 def register_envs() -> None:
-    """Register the Gymnasium ids (idempotent)."""
+    """Register the Gymnasium ids of :data:`REGISTERED_IDS` (idempotent)."""
     from gymnasium.envs.registration import register, registry
 
-    if "confine_env/Confine-v0" not in registry:
-        register(
-            id="confine_env/Confine-v0",
-            entry_point="confine_env.envs.single:ConfineEnv",
-            vector_entry_point="confine_env.envs.vector:ConfineVectorEnv",
-            disable_env_checker=False,
-        )
+    for env_id, options in REGISTERED_IDS.items():
+        if env_id not in registry:
+            register(
+                id=env_id,
+                entry_point="confine_env.envs.single:ConfineEnv",
+                vector_entry_point="confine_env.envs.vector:ConfineVectorEnv",
+                disable_env_checker=False,
+                kwargs=dict(options),
+            )
+
+
+MULTI_LEADER_ID = "confine_env/multi_leader-v1"  # the PettingZoo id (confine_env.multi_leader_v1)
+
+
+def registered_id(options: dict) -> str:
+    """The id a model trained with these env options is played on, and the one its model card
+    names: with several leaders the PettingZoo env's, else the Gymnasium id whose fixed options
+    ``options`` has (the most specific one)."""
+    if int(options.get("n_leaders", 1)) > 1:
+        return MULTI_LEADER_ID
+    matches = [env_id for env_id, fixed in REGISTERED_IDS.items()
+               if all(options.get(k) == v for k, v in fixed.items())]
+    return max(matches, key=lambda env_id: len(REGISTERED_IDS[env_id]))
 
 
 # The flat module paths of releases before the subpackages: each still imports, as a thin module

@@ -35,6 +35,12 @@ def _improvement(metric: dict) -> str:
     return _interval(metric["probability_of_improvement"], metric["probability_of_improvement_ci"], 2)
 
 
+def _recorded_by(record: dict, detail: str = "") -> str:
+    """Where a table comes from: the command and the commit (the record also holds the date and the
+    processor; the pages carry neither)."""
+    return f"Recorded by `{record['command']}`{detail} at commit `{(record['commit'] or '?')[:10]}`."
+
+
 def render_multi_seed(record: dict, view: str | None = None) -> str:
     """The per-seed rows, rliable's aggregates, the shipped model and the baseline; with view
     ``brief`` one row of aggregates (the README's)."""
@@ -74,8 +80,7 @@ def render_multi_seed(record: dict, view: str | None = None) -> str:
               "",
               f"Success: {p['episodes']} Case 1 episodes from the 0.125 ball (env seeds {p['episode_seed']}.."
               f"{p['episode_seed'] + p['episodes'] - 1}); r50: {p['roa_samples']} draws per radius (seed "
-              f"{p['roa_seed']:,}). Recorded by `{record['command']}` at commit `{(record['commit'] or '?')[:10]}` "
-              f"on {record['date']}."]
+              f"{p['roa_seed']:,}). " + _recorded_by(record)]
     return "\n".join(lines) + "\n"
 
 
@@ -97,8 +102,7 @@ def render_work_precision(record: dict, view: str | None = None) -> str:
         lines.append(f"| {name} | {q['solver']} at {q['tol']:g} ({q['interval_error']:.1e}) | {c['ratio']:.1f} |")
     lines += ["", f"Time: {z['lanes']} lanes over {z['time_intervals']} intervals, one thread; errors: "
               f"{z['error_lanes']} lanes over {z['error_intervals']} intervals against scipy's DOP853 at rtol = 1e-13, "
-              f"atol = 1e-15. Recorded by `{record['command']}` ({record['wall_s'] / 60:.1f} min) at commit "
-              f"`{(record['commit'] or '?')[:10]}` on {record['date']}, {record['processor']}."]
+              f"atol = 1e-15. " + _recorded_by(record, f" ({record['wall_s'] / 60:.1f} min on {record['cores']} cores)")]
     return "\n".join(lines) + "\n"
 
 
@@ -110,20 +114,28 @@ def render_bench(record: dict, view: str | None = None) -> str:
     results["cartpole_vector"] = {int(k): v for k, v in results["cartpole_vector"].items()}  # JSON keys are str
     if view not in (None, "summary", "tables"):
         raise ValueError(f"record bench has the views summary and tables, not {view!r}")
-    return ((table if view == "tables" else summary)(results) + "\n\n" + f"Recorded by `{record['command']}` at commit "
-            f"`{(record['commit'] or '?')[:10]}` on {record['date']}, {record['processor']}, one thread.\n")
+    return (table if view == "tables" else summary)(results) + "\n\n" + _recorded_by(record, ", one thread") + "\n"
 
 
 def render_accuracy(record: dict, view: str | None = None) -> str:
     """``benchmarks.accuracy``'s table."""
     from benchmarks.accuracy import table
 
-    return (table(record["rows"]) + "\n\n" + f"Recorded by `{record['command']}` at commit "
-            f"`{(record['commit'] or '?')[:10]}` on {record['date']}.\n")
+    return table(record["rows"]) + "\n\n" + _recorded_by(record) + "\n"
+
+
+def render_evaluate(record: dict, view: str | None = None) -> str:
+    """``confine evaluate``'s table, with the episodes it played."""
+    from baselines.evaluate import Metrics, format_table
+
+    rows = [Metrics(**row) for row in record["results"]]
+    seed, n = record["seed"], record["episodes"]
+    return (format_table(rows) + "\n\n" + f"{record['scenario']}, {n} episodes per policy (env seeds {seed}.."
+            f"{seed + n - 1}). " + _recorded_by(record) + "\n")
 
 
 RENDERERS = {"accuracy": render_accuracy, "seeds_": render_multi_seed, "work_precision": render_work_precision,
-             "bench": render_bench}
+             "bench": render_bench, "evaluate": render_evaluate}
 
 
 def render(name: str, view: str | None = None) -> str:

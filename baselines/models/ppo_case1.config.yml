@@ -1,6 +1,6 @@
 algo: ppo
 seed: 0
-env_id: confine_env/Confine-v0
+env_id: confine_env/ConfineResidual-v0
 hyperparams:
   n_envs: 64
   n_timesteps: 6000000.0

@@ -1,5 +1,6 @@
 algo: ppo
 made_by: python -m baselines.distill
+env_id: confine_env/ConfineResidual-v0
 hyperparams:
   env_kwargs:
     residual: -1

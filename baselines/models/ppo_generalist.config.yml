@@ -1,6 +1,6 @@
 algo: ppo
 seed: 0
-env_id: confine_env/Confine-v0
+env_id: confine_env/ConfineResidual-v0
 recipe: generalist
 hyperparams:
   n_envs: 96

@@ -1,6 +1,6 @@
 algo: ppo
 seed: 0
-env_id: confine_env/Confine-v0
+env_id: confine_env/multi_leader-v1
 recipe: null
 hyperparams:
   n_envs: 64

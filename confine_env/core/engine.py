@@ -55,8 +55,12 @@ RESET_OPTIONS = ("followers", "leader", "init_radius")
 
 
 def action_space() -> spaces.Box:
-    """Each leader's action: its velocity divided by ``leader_max_speed``, per component."""
-    return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+    """Each leader's action: its velocity divided by ``leader_max_speed``, per component.
+
+    float64, because the paper's open-loop chords clear the keep-out circle by about 1e-9 R:
+    rounded to float32 they cut into it within 10 steps of Case 1, and the Definition fails. A
+    float32 action (any SB3 policy's) is in the space too, since it casts to float64 exactly."""
+    return spaces.Box(-1.0, 1.0, (2,), dtype=np.float64)
 
 
 def reason_name(code: int) -> str:

@@ -12,6 +12,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
+from confine_env import MULTI_LEADER_ID
 from confine_env.core.engine import BatchEngine, action_space, check_action
 from confine_env.core.observations import state_space
 from confine_env.core.params import check_range
@@ -20,7 +21,7 @@ from confine_env.envs.rendering import RenderingMixin
 
 __all__ = ["env", "parallel_env", "raw_env", "MultiLeaderEnv"]
 
-ENV_ID = "confine_env/multi_leader-v1"
+ENV_ID = MULTI_LEADER_ID
 
 
 class MultiLeaderEnv(RenderingMixin, ParallelEnv):

@@ -11,7 +11,9 @@ from collections import deque
 import numpy as np
 from gymnasium.error import DependencyNotInstalled
 
-__all__ = ["Renderer", "RenderingMixin"]
+__all__ = ["RENDER_FPS", "Renderer", "RenderingMixin"]
+
+RENDER_FPS = 30  # frames per second of "human" windows and of recorded videos
 
 _BG, _PATH, _DISC, _TARGET = (250, 250, 250), (170, 170, 170), (200, 235, 200), (230, 80, 160)
 _LEADER, _FOLLOWER = (40, 90, 220), (200, 40, 40)
@@ -37,21 +39,28 @@ class Renderer:
         self.scale = size / float(np.max(hi - lo))
         self.origin = 0.5 * (lo + hi)
         self.R = scenario.physics.R
-        self.trails: list[deque] = []
+        self.trails: dict[int, list[deque]] = {}  # per lane: one trail per leader and follower
+        self._last_t: dict[int, float] = {}
         self.trail_len = trail
         self.window = None
         self.clock = None
         self.surface = pygame.Surface((size, size))
 
     def clear(self) -> None:
-        self.trails = []
+        self.trails, self._last_t = {}, {}
 
     def _px(self, p: np.ndarray) -> tuple[int, int]:
         q = (np.asarray(p) - self.origin) * self.scale + self.size / 2
         return int(q[0]), int(self.size - q[1])
 
     def draw(self, engine, lane: int = 0):
+        """Lane ``lane``'s frame (``rgb_array``: an (H, W, 3) uint8 array), its trails continued;
+        a lane whose time went back (an autoreset) starts new trails."""
         pg = self.pg
+        t = float(engine.t[lane])
+        if t < self._last_t.get(lane, t):
+            self.trails.pop(lane, None)
+        self._last_t[lane] = t
         s = self.surface
         s.fill(_BG)
         target, _ = engine.target(engine.t[lane : lane + 1])
@@ -62,9 +71,10 @@ class Renderer:
         points = [engine.leader[:, j, lane] for j in range(m)] + [engine.fol[0:2, i, lane]
                                                                  for i in range(engine.n_followers)]
         colors = [_LEADER] * m + [_FOLLOWER] * engine.n_followers
-        if len(self.trails) != len(points):
-            self.trails = [deque(maxlen=self.trail_len) for _ in points]
-        for trail, p, color in zip(self.trails, points, colors):
+        trails = self.trails.get(lane)
+        if trails is None or len(trails) != len(points):
+            trails = self.trails[lane] = [deque(maxlen=self.trail_len) for _ in points]
+        for trail, p, color in zip(trails, points, colors):
             trail.append(self._px(p))
             if len(trail) > 1:
                 pg.draw.lines(s, tuple(int(0.5 * c + 127) for c in color), False, list(trail), 1)

@@ -10,12 +10,13 @@ import numpy as np
 from confine_env.core.engine import BatchEngine, action_space, check_action
 from confine_env.core.randomization import Randomization, draw_scenario, randomized_slots
 from confine_env.core.scenarios import make_scenario
-from confine_env.envs.rendering import RenderingMixin
+from confine_env.envs.episode_length import EpisodeLengthSpec
+from confine_env.envs.rendering import RENDER_FPS, RenderingMixin
 
 __all__ = ["ConfineEnv"]
 
 
-class ConfineEnv(RenderingMixin, gym.Env):
+class ConfineEnv(EpisodeLengthSpec, RenderingMixin, gym.Env):
     """One repulsive leader confines N damped double-integrator followers about a moving target.
 
     ## Description
@@ -29,9 +30,11 @@ class ConfineEnv(RenderingMixin, gym.Env):
     agreement with DOP853 at rtol 1e-12 to better than 1e-6 over a whole Case 1 episode).
 
     ## Action Space
-    ``Box(-1, 1, (2,), float32)``: the leader velocity divided by ``leader_max_speed``. Finite
+    ``Box(-1, 1, (2,), float64)``: the leader velocity divided by ``leader_max_speed``. Finite
     actions outside the box act as the nearest admissible action (component-wise clip). NaN,
-    inf or a wrong shape raise ``ValueError``.
+    inf or a wrong shape raise ``ValueError``. float64 because the paper's open-loop chords clear
+    the keep-out circle by about 1e-9 R, which float32 rounding undoes; float32 actions (those of
+    SB3 policies) are in the space as well.
 
     ## Observation Space
     ``Box(low, high, (6 + 4N,), float32)``, all relative to the target:
@@ -87,7 +90,9 @@ class ConfineEnv(RenderingMixin, gym.Env):
 
     (``confine_env.core.engine.TERMINATION_REASONS[code]`` is the name.) Truncation: after
     ``ceil(horizon / dt)`` steps; ``horizon`` defaults to the scenario's T (the paper's final
-    time). The env truncates itself because the step count depends on ``dt`` and the scenario.
+    time). The env truncates itself because the step count depends on ``dt`` and the scenario;
+    ``env.spec.max_episode_steps`` is that count for every scenario and override (the registered
+    spec has none), so time-aware wrappers see the true length.
 
     ``info`` has the same keys and dtypes after every reset and step: ``"t"``, ``"followers"``
     ((N, 4) absolute ``[x, y, vx, vy]``), ``"leader"`` (2,), ``"leader_velocity"`` (2,, physical
@@ -110,6 +115,10 @@ class ConfineEnv(RenderingMixin, gym.Env):
     :class:`~confine_env.core.params.Robot` (``robot_heading_kp``, ...; with ``follower_model="unicycle"``).
     Their defaults are the table in :mod:`confine_env.core.scenarios`. An unknown keyword raises
     ``TypeError``; a value out of range raises ``ValueError`` naming the parameter and its range.
+
+    ``gym.make("confine_env/ConfineResidual-v0", ...)`` is the same env with ``residual=-1,
+    residual_scale=0.5`` (the policy corrects the paper's clockwise open loop): the id the shipped
+    single-leader models are played on, which their model cards name (``env_id``).
 
     ``randomization=True`` (or a dict of :class:`~confine_env.core.randomization.Randomization`
     fields) draws a new scenario at every reset from the env's generator: the target path, A, k,
@@ -134,7 +143,7 @@ class ConfineEnv(RenderingMixin, gym.Env):
     array([0. , 7.5])
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": RENDER_FPS}
 
     def __init__(self, scenario="case1", render_mode: str | None = None,
                  observation_encoding: str = "plain", max_followers: int | None = None,

@@ -14,6 +14,12 @@ Autoreset follows Gymnasium 1.x (``metadata["autoreset_mode"]``):
 * ``DISABLED``: never resets by itself; the caller resets ended lanes with
   ``reset(options={"reset_mask": mask})``. Stepping a lane that has ended raises ``ValueError``.
 
+``render_mode="rgb_array"`` makes ``render()`` return every lane's frame, a tuple of (H, W, 3)
+uint8 arrays, as Gymnasium's vector envs do (so ``gymnasium.wrappers.vector.RecordVideo``
+records them); each lane's trails restart when it resets. ``call``, ``get_attr`` and
+``set_attr`` follow ``SyncVectorEnv``'s signatures; the lanes share this one env object, so an
+attribute is read once and given once per lane (``call("render")`` gives each lane's own frame).
+
 ``infos`` holds the same keys and dtypes on every step and after every reset (each key ``k``
 with a mask ``_k``): ``t``, ``followers`` (B, N, 4), ``leader``, ``leader_velocity``, ``target``
 (B, 2), ``confined``, ``cost``, ``leader_distance``, ``termination_reason`` (int codes, see
@@ -31,22 +37,25 @@ from gymnasium.vector.utils import batch_space
 from confine_env.core.engine import action_space, check_action
 from confine_env.core.episodes import EpisodeBatch, as_autoreset_mode
 from confine_env.core.scenarios import make_scenario
+from confine_env.envs.episode_length import EpisodeLengthSpec
+from confine_env.envs.rendering import RENDER_FPS
 
 __all__ = ["ConfineVectorEnv"]
 
 
-class ConfineVectorEnv(VectorEnv):
+class ConfineVectorEnv(EpisodeLengthSpec, VectorEnv):
     """Native vector version of :class:`~confine_env.envs.single.ConfineEnv` (same arguments, plus
     ``num_envs``, ``autoreset_mode`` and ``num_threads``: integrate the batch on this many threads,
     opt-in, bit-identical to one thread). See the module docstring."""
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
     def __init__(self, num_envs: int = 1, scenario="case1", observation_encoding: str = "plain",
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
                  num_threads: int = 1, max_followers: int | None = None, **overrides: Any):
-        if render_mode is not None:
-            raise ValueError(f"render_mode must be None for the vector env (render a ConfineEnv), got {render_mode!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array' for the vector env (a window is ConfineEnv's "
+                             f"render_mode='human'), got {render_mode!r}")
         if "randomization" in overrides:
             raise ValueError("randomization: the vector env steps all lanes through one scenario; randomised "
                              "episodes are ConfineEnv(randomization=...) or, for SB3 training, "
@@ -62,7 +71,8 @@ class ConfineVectorEnv(VectorEnv):
         self.episodes = EpisodeBatch(self.scenario, num_envs, observation_encoding, num_threads, mode, max_followers)
         self.engine = self.episodes.engine
         self.num_envs = self.engine.num_envs
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._renderer = None
         self.single_action_space = action_space()
         self.single_observation_space = self.engine.observation_space()
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -70,6 +80,8 @@ class ConfineVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         obs, infos = self.episodes.reset(seed, options)
+        if self._renderer is not None:
+            self._renderer.clear()
         return obs[:, 0], _with_masks(infos)
 
     def step(self, actions):
@@ -84,8 +96,47 @@ class ConfineVectorEnv(VectorEnv):
         infos.update(_with_masks(out.infos))
         return out.obs[:, 0], out.reward, out.terminated, out.truncated, infos
 
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """Every lane's frame with ``render_mode="rgb_array"``, else ``None``."""
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from confine_env.envs.rendering import Renderer
+
+            self._renderer = Renderer(self.scenario, self.render_mode, self.metadata["render_fps"])
+        return tuple(self._renderer.draw(self.engine, lane) for lane in range(self.num_envs))
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """The attribute ``name`` (a method called once with the arguments), once per lane;
+        ``"render"`` gives each lane's own frame."""
+        if name == "render":
+            frames = self.render()
+            return frames if frames is not None else (None,) * self.num_envs
+        value = getattr(self, name)
+        return ((value(*args, **kwargs) if callable(value) else value),) * self.num_envs
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """The attribute ``name``, once per lane."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Set ``name`` to one value, or to a list of ``num_envs`` values that must all be equal:
+        the lanes share this one env, so they cannot hold different values."""
+        if isinstance(values, (list, tuple)):
+            if len(values) != self.num_envs:
+                raise ValueError(f"set_attr({name!r}): a list of values needs num_envs={self.num_envs} entries, "
+                                 f"got {len(values)}")
+            if not all(np.array_equal(v, values[0]) if isinstance(v, np.ndarray) else v == values[0]
+                       for v in values):
+                raise ValueError(f"set_attr({name!r}): the lanes share one env, so they take one value; got "
+                                 "different values per lane")
+            values = values[0]
+        setattr(self, name, values)
+
     def close_extras(self, **kwargs: Any) -> None:
-        pass
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
 
 def _with_masks(values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

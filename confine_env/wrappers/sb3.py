@@ -55,10 +55,15 @@ class _CheckedRows:
 class ConfineSB3VecEnv(_CheckedRows, VecEnv):
     """SB3 ``VecEnv`` with ``num_envs`` native episodes of ``n_leaders`` leaders each, so
     ``num_envs * n_leaders`` rows; other keywords are the env's (``scenario``, overrides,
-    ``observation_encoding``, ``num_threads``)."""
+    ``observation_encoding``, ``num_threads``). With ``render_mode="rgb_array"``, ``get_images``
+    gives each row its episode's frame, so SB3's ``render()`` and ``VecVideoRecorder`` work."""
 
     def __init__(self, num_envs: int = 1, n_leaders: int = 1, scenario="case1", observation_encoding: str = "plain",
-                 num_threads: int = 1, max_followers: int | None = None, **overrides: Any):
+                 num_threads: int = 1, max_followers: int | None = None, render_mode: str | None = None,
+                 **overrides: Any):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array' for ConfineSB3VecEnv, got {render_mode!r}")
+        self._render_mode, self._renderer = render_mode, None  # SB3's VecEnv.__init__ asks get_attr for it
         sc = make_scenario(scenario, caller="ConfineSB3VecEnv.__init__", n_leaders=n_leaders, **overrides)
         self.episodes = EpisodeBatch(sc, num_envs, observation_encoding, num_threads, AutoresetMode.SAME_STEP,
                                      max_followers)
@@ -80,6 +85,8 @@ class ConfineSB3VecEnv(_CheckedRows, VecEnv):
         first = self._seeds[0] if self._seeds else None
         options = self._options[0] if self._options and self._options[0] else None
         obs, _ = self.episodes.reset(first, options)
+        if self._renderer is not None:
+            self._renderer.clear()
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
@@ -106,11 +113,13 @@ class ConfineSB3VecEnv(_CheckedRows, VecEnv):
         return out.obs.reshape(self.num_envs, -1), self._rows(out.reward).astype(np.float32), dones, infos
 
     def close(self) -> None:
-        pass
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        if attr_name == "render_mode":  # SB3 asks at construction; the batch does not render
-            return [None for _ in self._get_indices(indices)]
+        if attr_name == "render_mode":  # SB3 asks at construction
+            return [self._render_mode for _ in self._get_indices(indices)]
         target = self if attr_name == "scenario" else self.episodes
         return [getattr(target, attr_name) for _ in self._get_indices(indices)]
 
@@ -125,8 +134,15 @@ class ConfineSB3VecEnv(_CheckedRows, VecEnv):
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
 
-    def get_images(self):
-        return [None for _ in range(self.num_envs)]
+    def get_images(self) -> list[np.ndarray | None]:
+        if self._render_mode is None:
+            return [None for _ in range(self.num_envs)]
+        if self._renderer is None:
+            from confine_env.envs.rendering import RENDER_FPS, Renderer
+
+            self._renderer = Renderer(self.scenario, self._render_mode, RENDER_FPS)
+        frames = [self._renderer.draw(self.episodes.engine, lane) for lane in range(self.n_episodes)]
+        return [frame for frame in frames for _ in range(self.n_leaders)]
 
 
 class ConcatSB3VecEnv(_CheckedRows, VecEnv):
@@ -198,8 +214,8 @@ class ConcatSB3VecEnv(_CheckedRows, VecEnv):
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
 
-    def get_images(self):
-        return [None for _ in range(self.num_envs)]
+    def get_images(self) -> list[np.ndarray | None]:
+        return [image for part in self.parts for image in part.get_images()]
 
 
 def _even_split(total: int, parts: int) -> list[int]:

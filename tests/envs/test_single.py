@@ -43,13 +43,16 @@ def test_gymnasium_check_env_has_no_warnings(kwargs):
         env.close()
     assert [str(w.message) for w in caught] == []
 
-def test_sb3_check_env_has_no_warnings():
+def test_sb3_check_env_has_no_warnings_but_its_float32_recommendation():
+    """The action space is float64 by design (tests/envs/test_action_dtype.py); SB3 recommends
+    float32 for it and has nothing else to say."""
     sb3_check_env = pytest.importorskip("stable_baselines3.common.env_checker").check_env
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         sb3_check_env(gym.make(ENV_ID).unwrapped, warn=True)
-    assert [str(w.message) for w in caught] == []
+    assert [str(w.message) for w in caught] == [
+        "Your action space has dtype float64, we recommend using np.float32 to avoid cast errors."]
 
 def test_default_is_case1():
     sc = gym.make(ENV_ID).unwrapped.scenario

@@ -379,7 +379,7 @@ def run_tests(repo: Path, tests: tuple[str, ...], cache: Path, timeout: float) -
     env.pop("COVERAGE_PROCESS_START", None)
     start = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-m", "pytest", *tests, *PYTEST], cwd=repo, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, preexec_fn=os.setsid)
     try:
         out, _ = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
