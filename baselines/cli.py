@@ -95,9 +95,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _delegate(command: str, argv: list[str]) -> int:
-    """``train`` and ``evaluate`` own their argument parsers (baselines/train.py, evaluate.py)."""
+    """``train``, ``evaluate`` and ``benchmark`` own their argument parsers (baselines/train.py,
+    evaluate.py, benchmark.py)."""
     if command == "train":
         from baselines.train import main as sub_main
+    elif command == "benchmark":
+        from baselines.benchmark import main as sub_main
     else:
         from baselines.evaluate import main as sub_main
     return sub_main(argv)
@@ -147,6 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("train", help="train a leader with SB3 (confine train --help)", add_help=False)
     sub.add_parser("evaluate", help="compare leaders on the same seeds (confine evaluate --help)", add_help=False)
+    sub.add_parser("benchmark", help="the benchmark protocol's scorecard of policies (confine benchmark --help)",
+                   add_help=False)
 
     b = sub.add_parser("bench", help="throughput benchmark (benchmarks/throughput.py)")
     b.add_argument("--quick", action="store_true")
@@ -158,7 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv and argv[0] in ("train", "evaluate"):
+    if argv and argv[0] in ("train", "evaluate", "benchmark"):
         return _delegate(argv[0], argv[1:])
     args = build_parser().parse_args(argv)
     return args.func(args)

@@ -7,12 +7,12 @@ For the model's recipe (:data:`MODELS`), each seed is trained with ``confine tra
 a finished one is not trained again. Each seed's model is the one the recipe's own selection rule
 picked (``best/best_model.zip``: the best checkpoint on selection episodes that evaluation never
 draws). Every seed's model and the paper's open loop are then evaluated on the same held-out
-protocol (:data:`PROTOCOL`):
+protocol (:data:`baselines.benchmark.PROTOCOL`, the benchmark's):
 
 * success over the whole Case 1 horizon on 200 episodes from the paper's 0.125 ball (env seeds
   10000..10199, those of ``confine evaluate``);
 * r50, the ball radius at which half of 1000 draws stay confined (draw seed 2,000,000), from a
-  sweep over :data:`RADII`.
+  sweep over :data:`baselines.benchmark.RADII`.
 
 The aggregates come from ``rliable`` (Agarwal et al., NeurIPS 2021): the interquartile mean (IQM)
 and the mean over seeds with stratified-bootstrap 95% intervals, and the probability that a
@@ -38,25 +38,11 @@ from pathlib import Path
 
 import numpy as np
 
+from baselines.benchmark import PROTOCOL, score
 from benchmarks.records import provenance, write_record
 
 ROOT = Path(__file__).resolve().parents[1]
 BOOTSTRAP_SEED = 0  # the bootstrap's draws: fixed, so that a record's intervals can be recomputed exactly
-RADII = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.7, 0.8)
-
-
-@dataclass(frozen=True)
-class Protocol:
-    """The held-out evaluation every seed and baseline is scored on."""
-
-    episodes: int = 200
-    episode_seed: int = 10_000
-    roa_samples: int = 1000
-    roa_seed: int = 2_000_000
-    radii: tuple[float, ...] = RADII
-
-
-PROTOCOL = Protocol()
 
 
 @dataclass(frozen=True)
@@ -94,23 +80,6 @@ def train_seed(model: ModelRecipe, out: str, seed: int) -> dict:
     if not os.path.exists(selected):
         raise RuntimeError(f"{path}: training finished without a selected model (best/best_model.zip)")
     return {"seed": seed, "command": " ".join(cmd), "wall_s": time.perf_counter() - t0, "model": selected}
-
-
-def score(spec: str, protocol: Protocol = PROTOCOL) -> dict:
-    """Success on the held-out episodes and r50 on the held-out draws, for one policy spec."""
-    from agents.loading import load_policy, policy_env_kwargs
-    from agents.spec import parse_policy_spec
-    from baselines.evaluate import evaluate
-    from confine_env.analysis.roa import r50, sweep
-    from confine_env.core.scenarios import make_scenario
-
-    (row,) = evaluate([spec], episodes=protocol.episodes, seed=protocol.episode_seed, out=None, gif=False)
-    parsed = parse_policy_spec(spec).with_defaults(direction=-1, omega=None)
-    scenario = make_scenario("case1", **policy_env_kwargs(parsed))
-    results = sweep(scenario, load_policy(parsed, scenario), protocol.radii, protocol.roa_samples, protocol.roa_seed)
-    fractions = [r.fraction for r in results]
-    return {"spec": spec, "success": row.success_rate, "success_ci": [row.success_ci_low, row.success_ci_high],
-            "r50": r50(protocol.radii, fractions), "roa_fractions": fractions}
 
 
 def _score(scored: dict, metric: str) -> float:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.loading import load_policy
-from agents.spec import PolicySpec, parse_policy_spec
+from agents.spec import parse_policy_spec
 from confine_env.core.episodes import EpisodeBatch
 from confine_env.core.policy import leader_actions, observation_options
 from confine_env.core.scenarios import make_scenario
@@ -14,14 +14,19 @@ from confine_env.core.scenarios import make_scenario
 __all__ = ["run_episodes"]
 
 
-def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: int, record: int = 0,
+def run_episodes(spec, env_kwargs: dict, episodes: int, seed: int, record: int = 0,
                  planner: dict | None = None):
     """Play ``episodes`` lanes (one leader or ``n_leaders`` in ``env_kwargs``) to their first end, in
-    one batch; return per-episode arrays and recorded paths. ``env_kwargs`` should include the options
-    the policy needs (:func:`agents.loading.policy_env_kwargs`); ``planner`` the options of a
-    ``plan:`` spec (:class:`agents.planning.PlannerOptions` fields)."""
+    one batch; return per-episode arrays and recorded paths. ``spec`` is a policy spec or a policy
+    (anything with SB3's ``predict``). ``env_kwargs`` should include the options the policy needs
+    (:func:`agents.loading.policy_env_kwargs`); ``planner`` the options of a ``plan:`` spec
+    (:class:`agents.planning.PlannerOptions` fields)."""
     sc = make_scenario(**env_kwargs)
-    policy = load_policy(spec, sc, planner if parse_policy_spec(spec).kind == "plan" else None)
+    if hasattr(spec, "predict"):
+        policy, label = spec, type(spec).__name__
+    else:
+        policy = load_policy(spec, sc, planner if parse_policy_spec(spec).kind == "plan" else None)
+        label = parse_policy_spec(spec).label
     observation = observation_options(policy)  # the observation the policy was trained on
     batch = EpisodeBatch(sc, episodes, observation["encoding"], max_followers=observation["max_followers"])
     obs, info = batch.reset(seed=seed)
@@ -35,7 +40,7 @@ def run_episodes(spec: str | PolicySpec, env_kwargs: dict, episodes: int, seed: 
     violation = np.zeros(episodes)
     paths = [[] for _ in range(record)]
     state, start = None, np.ones(episodes, dtype=bool)
-    bar = _episode_bar(episodes, spec) if hasattr(policy, "bind") else None  # planners are slow: show progress
+    bar = _episode_bar(episodes, label) if hasattr(policy, "bind") else None  # planners are slow: show progress
     while live.any():
         action, state = leader_actions(policy, obs, state, start, batch.engine, live)
         start[:] = False
@@ -75,9 +80,9 @@ def _park(batch: EpisodeBatch, lanes: np.ndarray) -> np.ndarray:
     return batch.reset(options={"reset_mask": lanes, "init_radius": 0.0})[0]
 
 
-def _episode_bar(episodes: int, spec):
+def _episode_bar(episodes: int, label: str):
     try:
         from tqdm.auto import tqdm
     except ImportError:
         return None
-    return tqdm(total=episodes, unit="episode", desc=parse_policy_spec(spec).label, leave=False)
+    return tqdm(total=episodes, unit="episode", desc=label, leave=False)

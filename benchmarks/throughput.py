@@ -377,14 +377,17 @@ def summary(res: dict) -> str:
     return "\n".join(lines)
 
 
-def table(res: dict) -> str:
+def table(res: dict, processor: bool = True) -> str:
+    """The full tables; ``processor=False`` leaves the processor's name out (the pages' form: the
+    record keeps it)."""
     one = res["single"]
 
     def ratio(name: str) -> str:
         lo, hi = one[f"{name}_over_pendulum_range"]
         return f"{one[f'{name}_over_pendulum']:.2f} x Pendulum ({lo:.2f}-{hi:.2f})"
 
-    lines = [f"CPU: {res['cpu']} ({res['cores']} cores), one thread; medians of repeats (thread CPU time).", "",
+    cpu = f"CPU: {res['cpu']} ({res['cores']} cores)" if processor else f"{res['cores']} cores"
+    lines = [f"{cpu}, one thread; medians of repeats (thread CPU time).", "",
              "| what | env-steps/s | ratio (median and range of alternating rounds) |", "|---|---|---|",
              f"| Pendulum-v1, unwrapped (yardstick) | {one['pendulum_steps_per_s']:,.0f} | 1.00 |",
              f"| ConfineEnv, unwrapped, open loop | {one['unwrapped_steps_per_s']:,.0f} | {ratio('unwrapped')} |",

@@ -102,7 +102,7 @@ def render_work_precision(record: dict, view: str | None = None) -> str:
         lines.append(f"| {name} | {q['solver']} at {q['tol']:g} ({q['interval_error']:.1e}) | {c['ratio']:.1f} |")
     lines += ["", f"Time: {z['lanes']} lanes over {z['time_intervals']} intervals, one thread; errors: "
               f"{z['error_lanes']} lanes over {z['error_intervals']} intervals against scipy's DOP853 at rtol = 1e-13, "
-              f"atol = 1e-15. " + _recorded_by(record, f" ({record['wall_s'] / 60:.1f} min on {record['cores']} cores)")]
+              "atol = 1e-15. " + _recorded_by(record, f" ({record['wall_s'] / 60:.1f} min on {record['cores']} cores)")]
     return "\n".join(lines) + "\n"
 
 
@@ -114,7 +114,8 @@ def render_bench(record: dict, view: str | None = None) -> str:
     results["cartpole_vector"] = {int(k): v for k, v in results["cartpole_vector"].items()}  # JSON keys are str
     if view not in (None, "summary", "tables"):
         raise ValueError(f"record bench has the views summary and tables, not {view!r}")
-    return (table if view == "tables" else summary)(results) + "\n\n" + _recorded_by(record, ", one thread") + "\n"
+    text = table(results, processor=False) if view == "tables" else summary(results)
+    return text + "\n\n" + _recorded_by(record, ", one thread") + "\n"
 
 
 def render_accuracy(record: dict, view: str | None = None) -> str:
@@ -134,8 +135,32 @@ def render_evaluate(record: dict, view: str | None = None) -> str:
             f"{seed + n - 1}). " + _recorded_by(record) + "\n")
 
 
-RENDERERS = {"accuracy": render_accuracy, "seeds_": render_multi_seed, "work_precision": render_work_precision,
-             "bench": render_bench, "evaluate": render_evaluate}
+def render_leaderboard(record: dict, view: str | None = None) -> str:
+    """``confine benchmark``'s scorecard of every leader, then, for the learned ones trained over
+    several seeds, the IQM of their seeds beside the shipped model (from the ``seeds_`` records)."""
+    from baselines.benchmark import format_scorecard
+
+    p = record["protocol"]
+    lines = [format_scorecard(record["rows"]), "",
+             f"Success: {p['episodes']} episodes from the paper's 0.125 ball (env seeds {p['episode_seed']}.."
+             f"{p['episode_seed'] + p['episodes'] - 1}); r50: {p['roa_samples']} draws per radius (seed "
+             f"{p['roa_seed']:,}). " + _recorded_by(record)]
+    seeds = sorted(RECORDS.glob("seeds_*.json"))
+    if seeds:
+        lines += ["", "| learned leader | Case 1 success: IQM over training seeds (95% CI) | r50: IQM (95% CI) | "
+                  "shipped model: success, r50 | training seeds |", "|---|---|---|---|---|"]
+        for path in seeds:
+            r = json.loads(path.read_text())
+            agg = r["aggregate"]
+            lines.append(f"| `{r['model']}` | {_interval(agg['success']['iqm'], agg['success']['iqm_ci'])} | "
+                         f"{_interval(agg['r50']['iqm'], agg['r50']['iqm_ci'])} | "
+                         f"{_interval(r['shipped']['success'])}, {_interval(r['shipped']['r50'])} | "
+                         f"{', '.join(str(s['seed']) for s in r['per_seed'])} |")
+    return "\n".join(lines) + "\n"
+
+
+RENDERERS = {"leaderboard": render_leaderboard, "accuracy": render_accuracy, "seeds_": render_multi_seed,
+             "work_precision": render_work_precision, "bench": render_bench, "evaluate": render_evaluate}
 
 
 def render(name: str, view: str | None = None) -> str:

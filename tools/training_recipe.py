@@ -1,8 +1,8 @@
 """CI stage: the README's training recipe, checked against the shipped model's level.
 
 Runs the documented command ``confine train --seed 0`` (baselines/hyperparams/ppo.yml: 6M steps,
-64 native envs; on 2 cores with nothing else running, about 150 s on the earlier Intel Xeon and
-230-260 s on the AMD EPYC) into a fresh run folder, then evaluates the recipe's model, the one
+64 native envs; on 2 cores with nothing else running, about 150 s on one processor and 230-260 s
+on another) into a fresh run folder, then evaluates the recipe's model, the one
 model selection picked (``best/best_model.zip``: the 200k-step checkpoint with the best mean
 return on its 16 selection episodes, new ones at each checkpoint, seeds no evaluation draws), with
 ``confine evaluate``'s machinery (:func:`baselines.evaluate.evaluate`) on 100 held-out episodes
@@ -12,7 +12,7 @@ interval in the README (``ppo_case1.zip``: 0.925 [0.880, 0.954]).
 
 Why a floor and not the interval: PPO's run depends on the processor's floating-point results
 (PyTorch picks vector kernels by CPU), so the command trains another model on another processor
-(docs/learned-leaders.md has the runs). What it must reproduce is the level, not the bits.
+(docs/research-log.md has the runs). What it must reproduce is the level, not the bits.
 
     python tools/training_recipe.py                      # train, then evaluate
     python tools/training_recipe.py --model PATH.zip     # evaluate an existing model only

@@ -1,0 +1,61 @@
+"""``confine benchmark``: a scorecard row is the same numbers as the evaluation and the region of
+attraction computed on their own, a policy object scores as its spec does, and each spec plays
+the tasks it can act in."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from baselines.benchmark import TASKS, Protocol, format_scorecard, main, score, score_policy, tasks_for
+
+MODELS = os.path.join(os.path.dirname(__file__), "..", "..", "baselines", "models")
+TINY = Protocol(episodes=4, roa_samples=16, radii=(0.1, 0.3))
+
+
+def test_a_score_is_the_evaluation_and_the_sweep_computed_on_their_own():
+    from agents import OpenLoopLeader
+    from baselines.evaluate import evaluate
+    from confine_env.analysis.roa import r50, sweep
+    from confine_env.core.scenarios import make_scenario
+
+    scored = score("open_loop:cw", 1, TINY)
+    (row,) = evaluate(["open_loop:cw"], episodes=TINY.episodes, seed=TINY.episode_seed, out=None, gif=False)
+    scenario = make_scenario("case1")
+    fractions = [r.fraction for r in sweep(scenario, OpenLoopLeader(scenario, direction=-1), TINY.radii,
+                                           TINY.roa_samples, TINY.roa_seed)]
+    assert scored["success"] == row.success_rate
+    assert scored["success_ci"] == [row.success_ci_low, row.success_ci_high]
+    assert scored["roa_fractions"] == fractions
+    assert scored["r50"] == r50(TINY.radii, fractions)
+
+
+def test_a_policy_object_scores_as_its_spec_does():
+    from agents import OpenLoopLeader
+    from confine_env.core.scenarios import make_scenario
+
+    scenario = make_scenario("case1", n_leaders=1)
+    by_object = score_policy(OpenLoopLeader(scenario, direction=-1), scenario, TINY)
+    assert by_object == {k: v for k, v in score("open_loop:cw", 1, TINY).items() if k != "spec"}
+
+
+def test_each_spec_plays_the_tasks_it_can_act_in():
+    assert tasks_for("open_loop:cw") == list(TASKS)
+    assert [t.n_leaders for t in tasks_for(os.path.join(MODELS, "ppo_case1.zip"))] == [1]
+    assert [t.n_leaders for t in tasks_for(os.path.join(MODELS, "ppo_m3.zip"))] == [3]
+
+
+def test_the_command_prints_the_scorecard_and_writes_its_record(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    record = tmp_path / "leaderboard.json"
+    assert main(["--quick", "zero", "--record", str(record)]) == 0
+    out = capsys.readouterr().out
+    written = json.loads(record.read_text())
+    assert written["command"] == f"confine benchmark --quick zero --record {record}"
+    assert written["commit"] is None or len(written["commit"]) == 40
+    assert [row["label"] for row in written["rows"]] == ["zero"]
+    assert set(written["rows"][0]["tasks"]) == {t.name for t in TASKS}
+    assert format_scorecard(written["rows"]) in out
+    assert written["rows"][0]["tasks"]["case1"]["success"] == 0.0  # a leader that stands still confines nothing
