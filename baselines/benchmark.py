@@ -1,18 +1,20 @@
 """The benchmark protocol: ``confine benchmark SPEC [SPEC ...]`` plays policies on every task and
 prints one scorecard row each.
 
-Tasks (:data:`TASKS`) are Case 1 of the paper with one, two and three leaders. On each a policy
-is scored on the held-out protocol of :data:`PROTOCOL` (the one every headline table uses):
+Tasks (:data:`TASKS`) are Case 1 of the paper with one, two and three leaders, and Case 2. On
+each a policy is scored on the held-out protocol of :data:`PROTOCOL` (the one every headline
+table uses):
 
-* **success**: the share of 200 episodes from the paper's 0.125 ball (env seeds 10000..10199,
-  those of ``confine evaluate``) in which the Definition of R-confinement holds over the whole
-  horizon, with its Wilson 95% interval;
-* **r50**: the radius of the ball of initial states from which half of 1000 draws (seed
-  2,000,000) stay confined, interpolated on the sweep over :data:`RADII`; 0 where even the
-  smallest radius confines fewer than half (a lower bound), ``None`` beyond the largest.
+* **success**: the share of 200 episodes from the scenario's ball (the paper's: 0.125 in Case 1,
+  0.5 in Case 2; env seeds 10000..10199, those of ``confine evaluate``) in which the Definition
+  of R-confinement holds over the whole horizon, with its Wilson 95% interval;
+* **r50** (Case 1): the radius of the ball of initial states from which half of 1000 draws
+  (seed 2,000,000) stay confined, interpolated on the sweep over :data:`RADII`; 0 where even
+  the smallest radius confines fewer than half (a lower bound), ``None`` beyond the largest.
+  Case 2 has none: its episodes are four times as long (T = 80 pi at dt = 0.01).
 
-A policy plays the tasks it can act in: the open loop all three (M phased copies with several
-leaders), an SB3 model the one its card names (its ``n_leaders``). ``--record PATH`` writes
+A policy plays the tasks it can act in: the open loop all of them (M phased copies with several
+leaders), an SB3 model those with the leaders its card names (its ``n_leaders``). ``--record PATH`` writes
 the record (:mod:`benchmarks.records`) from which the leaderboard on the docs' Benchmark page
 is rendered. Any object with SB3's ``predict`` can be scored from Python with
 :func:`score_policy`.
@@ -53,39 +55,43 @@ class Task:
     label: str
     scenario: str
     n_leaders: int
+    r50: bool = True  # whether the task's score includes the region of attraction
 
 
 PROTOCOL = Protocol()
 TASKS = (Task("case1", "Case 1", "case1", 1), Task("case1_m2", "Case 1, 2 leaders", "case1", 2),
-         Task("case1_m3", "Case 1, 3 leaders", "case1", 3))
+         Task("case1_m3", "Case 1, 3 leaders", "case1", 3), Task("case2", "Case 2", "case2", 1, r50=False))
 DEFAULT_SPECS = ("open_loop:cw", *(os.path.join(MODELS, f"{name}.zip") for name in
                                    ("ppo_case1", "ppo_generalist", "ppo_distilled", "ppo_m2", "ppo_m3")))
 
 
-def score_policy(policy, scenario, protocol: Protocol = PROTOCOL) -> dict:
-    """Success and r50 of ``policy`` (anything with SB3's ``predict``) on ``scenario``."""
+def score_policy(policy, scenario, protocol: Protocol = PROTOCOL, roa: bool = True) -> dict:
+    """Success and (with ``roa``) r50 of ``policy`` (anything with SB3's ``predict``) on ``scenario``."""
     from baselines.evaluate import _metrics
     from baselines.rollouts import run_episodes
     from confine_env.analysis.roa import r50, sweep
 
     per, _, _ = run_episodes(policy, {"scenario": scenario}, protocol.episodes, protocol.episode_seed)
     row = _metrics("", per, protocol.episodes)
+    scored = {"success": row.success_rate, "success_ci": [row.success_ci_low, row.success_ci_high]}
+    if not roa:
+        return scored
     fractions = [r.fraction for r in sweep(scenario, policy, protocol.radii, protocol.roa_samples, protocol.roa_seed)]
-    return {"success": row.success_rate, "success_ci": [row.success_ci_low, row.success_ci_high],
-            "r50": r50(protocol.radii, fractions), "roa_fractions": fractions}
+    return {**scored, "r50": r50(protocol.radii, fractions), "roa_fractions": fractions}
 
 
-def score(spec: str, n_leaders: int = 1, protocol: Protocol = PROTOCOL) -> dict:
-    """:func:`score_policy` for a policy spec (:mod:`agents.spec`) on Case 1 with ``n_leaders``
-    leaders, in the env options the spec's model was trained with."""
+def score(spec: str, n_leaders: int = 1, protocol: Protocol = PROTOCOL, scenario: str = "case1",
+          roa: bool = True) -> dict:
+    """:func:`score_policy` for a policy spec (:mod:`agents.spec`) on ``scenario`` with
+    ``n_leaders`` leaders, in the env options the spec's model was trained with."""
     from agents.loading import load_policy, policy_env_kwargs
     from agents.spec import parse_policy_spec
     from confine_env.core.scenarios import make_scenario
 
     parsed = parse_policy_spec(spec).with_defaults(direction=-1, omega=None)
     options = {**policy_env_kwargs(parsed), "n_leaders": n_leaders}
-    scenario = make_scenario("case1", **options)
-    return {"spec": spec, **score_policy(load_policy(parsed, scenario), scenario, protocol)}
+    built = make_scenario(scenario, **options)
+    return {"spec": spec, **score_policy(load_policy(parsed, built), built, protocol, roa)}
 
 
 def tasks_for(spec: str) -> list[Task]:
@@ -105,22 +111,22 @@ def scorecard(spec: str, protocol: Protocol = PROTOCOL) -> dict:
     from agents.spec import parse_policy_spec
 
     return {"spec": spec, "label": parse_policy_spec(spec).label,
-            "tasks": {task.name: score(spec, task.n_leaders, protocol) for task in tasks_for(spec)}}
+            "tasks": {task.name: score(spec, task.n_leaders, protocol, task.scenario, task.r50)
+                      for task in tasks_for(spec)}}
 
 
 def format_scorecard(rows: list[dict]) -> str:
     """The scorecard as a markdown table: success (95% CI) and r50 per task, n/a where not played."""
-    head = ["leader"] + [f"{t.label}: {m}" for t in TASKS for m in ("success (95% CI)", "r50")]
+    head = ["leader"] + [f"{t.label}: {m}" for t in TASKS for m in ("success (95% CI)", "r50")[: 1 + t.r50]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:
         cells = [f"`{row['label']}`"]
         for task in TASKS:
             s = row["tasks"].get(task.name)
-            if s is None:
-                cells += ["n/a", "n/a"]
-                continue
-            lo, hi = s["success_ci"]
-            cells += [f"{s['success']:.3f} [{lo:.3f}, {hi:.3f}]", "n/a" if s["r50"] is None else f"{s['r50']:.3f}"]
+            success = "n/a" if s is None else f"{s['success']:.3f} [{s['success_ci'][0]:.3f}, {s['success_ci'][1]:.3f}]"
+            cells.append(success)
+            if task.r50:
+                cells.append("n/a" if s is None or s["r50"] is None else f"{s['r50']:.3f}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -43,8 +43,8 @@ def test_a_policy_object_scores_as_its_spec_does():
 
 def test_each_spec_plays_the_tasks_it_can_act_in():
     assert tasks_for("open_loop:cw") == list(TASKS)
-    assert [t.n_leaders for t in tasks_for(os.path.join(MODELS, "ppo_case1.zip"))] == [1]
-    assert [t.n_leaders for t in tasks_for(os.path.join(MODELS, "ppo_m3.zip"))] == [3]
+    assert [t.name for t in tasks_for(os.path.join(MODELS, "ppo_case1.zip"))] == ["case1", "case2"]
+    assert [t.name for t in tasks_for(os.path.join(MODELS, "ppo_m3.zip"))] == ["case1_m3"]
 
 
 def test_the_command_prints_the_scorecard_and_writes_its_record(tmp_path, capsys):
@@ -59,3 +59,4 @@ def test_the_command_prints_the_scorecard_and_writes_its_record(tmp_path, capsys
     assert set(written["rows"][0]["tasks"]) == {t.name for t in TASKS}
     assert format_scorecard(written["rows"]) in out
     assert written["rows"][0]["tasks"]["case1"]["success"] == 0.0  # a leader that stands still confines nothing
+    assert "r50" not in written["rows"][0]["tasks"]["case2"]  # Case 2 is scored on success alone
