@@ -60,3 +60,17 @@ def test_the_command_prints_the_scorecard_and_writes_its_record(tmp_path, capsys
     assert format_scorecard(written["rows"]) in out
     assert written["rows"][0]["tasks"]["case1"]["success"] == 0.0  # a leader that stands still confines nothing
     assert "r50" not in written["rows"][0]["tasks"]["case2"]  # Case 2 is scored on success alone
+
+
+def test_the_recorded_leaderboard_was_run_on_todays_protocol_and_tasks():
+    from dataclasses import asdict
+
+    from baselines.benchmark import PROTOCOL
+
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "results", "records", "leaderboard.json")
+    if not os.path.exists(path):
+        pytest.skip("no leaderboard record yet")
+    with open(path) as f:
+        record = json.load(f)
+    assert record["protocol"] == {**asdict(PROTOCOL), "radii": list(PROTOCOL.radii)}
+    assert record["tasks"] == [asdict(t) for t in TASKS]
