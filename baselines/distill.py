@@ -39,6 +39,8 @@ from typing import NamedTuple  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from baselines.atomic import append_jsonl, read_jsonl, write_text_atomically, written_atomically  # noqa: E402
+
 TEACHER_BASE = os.path.join("baselines", "models", "ppo_case1.zip")
 # The planner's defaults but for the family: a pulse (+u then -u) averages out under regression.
 TEACHER_OPTIONS = ["noise=constant"]
@@ -225,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     full = make_scenario("case1", **env_kwargs)
     options = parse_planner_options(TEACHER_OPTIONS if args.planner is None else args.planner)
     log_path = os.path.join(args.out, "log.jsonl")
-    log = [json.loads(line) for line in open(log_path)] if os.path.exists(log_path) else []
+    log = read_jsonl(log_path) if os.path.exists(log_path) else []
     model = PPO.load(args.student if not log else os.path.join(args.out, f"student_{len(log) - 1}.zip"), device="cpu")
     saved = [np.load(os.path.join(args.out, f"data_{i}.npz")) for i in range(len(log))]
     data = _Data([d["states"] for d in saved], [d["labels"] for d in saved], [d["corrected"] for d in saved])
@@ -239,7 +241,8 @@ def main(argv: list[str] | None = None) -> int:
     best = max(range(min(len(log), args.iterations)), key=lambda i: log[i]["selection"])
     print(f"selected iteration {best}: selection score {log[best]['selection']:.3f}")
     if args.save:
-        shutil.copy(os.path.join(args.out, f"student_{best}.zip"), args.save)
+        with written_atomically(args.save) as tmp:
+            shutil.copy(os.path.join(args.out, f"student_{best}.zip"), tmp)
         _write_config(os.path.splitext(args.save)[0] + ".config.yml", env_kwargs, args, log[best])
     return 0
 
@@ -277,7 +280,8 @@ def _iterate(args, model, scenarios, options, data: _Data, run: _RunLog, pool) -
                 for g, radius in enumerate(args.radii)]
         parts = pool.map(run_group, jobs)
         s, a, c = (np.concatenate([part[i] for part in parts]) for i in range(3))
-        np.savez(os.path.join(args.out, f"data_{it}.npz"), states=s, labels=a, corrected=c)
+        with written_atomically(os.path.join(args.out, f"data_{it}.npz")) as tmp:
+            np.savez(tmp, states=s, labels=a, corrected=c)
         states.append(s)
         labels.append(a)
         corrected.append(c)
@@ -287,15 +291,15 @@ def _iterate(args, model, scenarios, options, data: _Data, run: _RunLog, pool) -
         loss = fit(model, np.concatenate(states[recent]), np.concatenate(labels[recent]), weights,
                    FitOptions(args.epochs, args.lr, args.batch, args.seed + it, args.fit_threads))
         path = os.path.join(args.out, f"student_{it}.zip")
-        model.save(path)
+        with written_atomically(path) as tmp:
+            model.save(tmp)
         t2 = time.time()
         score = select_score(full, path, args.selection_samples, args.selection_radius, args.selection_seed)
         row = {"iteration": it, "samples": int(sum(len(x) for x in states)), "corrected": float(c.mean()),
                "loss": loss, "selection": score,
                "collect_s": t1 - t0, "fit_s": t2 - t1, "select_s": time.time() - t2, "elapsed_s": time.time() - begin}
         log.append(row)
-        with open(log_path, "a") as f:
-            f.write(json.dumps(row) + "\n")
+        append_jsonl(log_path, row)  # last: an iteration counts as done once its files are whole
         print(json.dumps(row), flush=True)
 
 
@@ -329,8 +333,7 @@ def _write_config(path: str, env_kwargs: dict, args: argparse.Namespace, selecte
               "hyperparams": {"env_kwargs": env_kwargs},
               "distill": {k: v for k, v in vars(args).items() if k not in ("out", "save")},
               "selected": selected}
-    with open(path, "w") as f:
-        yaml.safe_dump(config, f, sort_keys=False)
+    write_text_atomically(path, yaml.safe_dump(config, sort_keys=False))
 
 
 if __name__ == "__main__":

@@ -14,11 +14,11 @@ stopped; ``table.md`` and ``suite.png`` are written from all recorded pairs.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import asdict, dataclass, field
 
+from baselines.atomic import append_jsonl, read_jsonl, write_text_atomically
 from confine_env.core.trajectories import Line, Waypoints
 
 __all__ = ["Variant", "SUITE", "run_suite", "format_suite_table", "plot_suite"]
@@ -115,8 +115,8 @@ def run_suite(policies: list[str], episodes: int = 200, seed: int = 10_000, out:
     record = os.path.join(out, "results.jsonl")
     done = {}
     if os.path.exists(record):
-        for line in open(record):
-            r = SuiteRow(**json.loads(line))
+        for line in read_jsonl(record):
+            r = SuiteRow(**line)
             if r.episodes in (0, episodes):
                 done[(r.variant, r.policy)] = r
     rows = []
@@ -126,14 +126,12 @@ def run_suite(policies: list[str], episodes: int = 200, seed: int = 10_000, out:
             row = done.get((v.name, label))
             if row is None:
                 row = _run_one(v, spec, episodes, seed)
-                with open(record, "a") as f:  # at once: an interrupted suite keeps every finished pair
-                    f.write(json.dumps(asdict(row)) + "\n")
+                append_jsonl(record, asdict(row))  # at once: an interrupted suite keeps every finished pair
             if progress:
                 rate = "n/a" if row.success_rate is None else f"{row.success_rate:.3f}"
                 print(f"{v.name:<10} {label:<28} {rate}", flush=True)
             rows.append(row)
-    with open(os.path.join(out, "table.md"), "w") as f:
-        f.write(format_suite_table(rows) + "\n")
+    write_text_atomically(os.path.join(out, "table.md"), format_suite_table(rows) + "\n")
     plot_suite(rows, os.path.join(out, "suite.png"))
     return rows
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.open_loop import OpenLoopLeader
+from baselines.atomic import write_text_atomically
 from confine_env.core.engine import reason_name
 from confine_env.core.scenarios import make_scenario
 from confine_env.envs.single import ConfineEnv
@@ -147,8 +148,7 @@ def reproduce(out: str = "results/reproduce", seed: int = 0, scenarios=("case1",
                 row["roa"] = {"samples": res.samples, "fraction": res.fraction, "ci_low": res.ci_low,
                               "ci_high": res.ci_high}
             rows.append(row)
-    with open(os.path.join(out, "summary.json"), "w") as f:
-        json.dump(rows, f, indent=2)
+    write_text_atomically(os.path.join(out, "summary.json"), json.dumps(rows, indent=2))
     return rows
 
 
@@ -202,8 +202,7 @@ def reproduce_pheeno(out: str = "results/reproduce", direction: int = 1, **overr
     fig.tight_layout()
     fig.savefig(os.path.join(out, "pheeno.png"), dpi=110)
     plt.close(fig)
-    with open(os.path.join(out, "pheeno.json"), "w") as f:
-        json.dump(rows, f, indent=2)
+    write_text_atomically(os.path.join(out, "pheeno.json"), json.dumps(rows, indent=2))
     return rows
 
 

@@ -19,6 +19,8 @@ from typing import Any
 
 from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
 
+from baselines.atomic import write_text_atomically, written_atomically
+
 __all__ = ["SeededVecEnv", "make_shared_vec_env", "train_shared"]
 
 
@@ -72,8 +74,8 @@ def train_shared(n_leaders: int = 2, timesteps: int = 200_000, seed: int = 0, n_
                 policy_kwargs=parse_policy_kwargs(hp.get("policy_kwargs")), **kwargs)
     model.learn(timesteps)
     if out:
-        os.makedirs(out, exist_ok=True)
-        model.save(os.path.join(out, "model"))
+        with written_atomically(os.path.join(out, "model.zip")) as tmp:
+            model.save(tmp)
     return model
 
 
@@ -96,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     if residual:  # evaluation reads the env options a model was trained with from this file
         import yaml
 
-        with open(os.path.join(args.out, "model.config.yml"), "w") as f:
-            yaml.safe_dump({"hyperparams": {"env_kwargs": residual}}, f)
+        write_text_atomically(os.path.join(args.out, "model.config.yml"),
+                              yaml.safe_dump({"hyperparams": {"env_kwargs": residual}}))
     print(f"model in {args.out}/model.zip")
     return 0
 

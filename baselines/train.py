@@ -30,6 +30,7 @@ from typing import Any
 
 import yaml
 
+from baselines.atomic import write_text_atomically, written_atomically
 from baselines.policy_kwargs import parse_policy_kwargs
 from confine_env import registered_id
 
@@ -235,8 +236,7 @@ def _new_run(request: RunRequest) -> tuple[str, dict]:
               "hyperparams": hp, "eval_episodes": request.eval_episodes,
               "checkpoint_every": request.checkpoint_every, "init_from": request.init_from}
     os.makedirs(run_dir, exist_ok=True)
-    with open(os.path.join(run_dir, "config.yml"), "w") as f:
-        yaml.safe_dump(config, f, sort_keys=False)
+    write_text_atomically(os.path.join(run_dir, "config.yml"), yaml.safe_dump(config, sort_keys=False))
     return run_dir, config
 
 
@@ -320,30 +320,45 @@ def _build(run_dir: str, config: dict, resumed: bool) -> _Run:
 
 def _callbacks(run: _Run):
     """Checkpoints (model, VecNormalize statistics, SAC's replay buffer) and model selection,
-    both every ``checkpoint_every`` environment steps."""
+    both every ``checkpoint_every`` environment steps, every file written atomically
+    (:mod:`baselines.atomic`)."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
 
+    class AtomicCheckpoint(CheckpointCallback):
+        """CheckpointCallback's files and names, each written whole: the model last, so that a
+        checkpoint that ``--resume`` finds has its companions."""
+
+        def _on_step(self) -> bool:
+            if self.n_calls % self.save_freq == 0:
+                _save_checkpoint(run, None)
+            return True
+
     save_freq = max(1, run.checkpoint_every // run.n_envs)
-    checkpoint = CheckpointCallback(save_freq, run.checkpoints, name_prefix="model", save_vecnormalize=True,
-                                    save_replay_buffer=run.has_replay_buffer)
+    checkpoint = AtomicCheckpoint(save_freq, run.checkpoints, name_prefix="model")
+    # the best model is saved by the selection recorder (atomically, before its record), not by EvalCallback
     evaluation = EvalCallback(run.eval_env, n_eval_episodes=run.eval_episodes, eval_freq=save_freq,
-                              best_model_save_path=os.path.join(run.run_dir, "best"), deterministic=True, verbose=0,
+                              best_model_save_path=None, deterministic=True, verbose=0,
                               callback_on_new_best=_selection_recorder(run.run_dir))
     if run.resumed_from is not None:  # a resumed run keeps the best so far unless a later model beats it
         evaluation.best_mean_reward = selection_record(run.run_dir).get("mean_reward", -float("inf"))
     return CallbackList([checkpoint, evaluation])
 
 
-def _save_checkpoint(run: _Run, tag: str) -> None:
-    """A checkpoint now, under CheckpointCallback's names, so that ``--resume`` finds either."""
+def _save_checkpoint(run: _Run, tag: str | None) -> None:
+    """A checkpoint now, under CheckpointCallback's names, each file written whole and the model
+    last (``--resume`` looks for the model); ``tag`` says why on stdout."""
     model, ckpt_dir = run.model, run.checkpoints
     steps = model.num_timesteps
-    model.save(os.path.join(ckpt_dir, f"model_{steps}_steps"))
     if model.get_vec_normalize_env() is not None:
-        model.get_vec_normalize_env().save(os.path.join(ckpt_dir, f"model_vecnormalize_{steps}_steps.pkl"))
+        with written_atomically(os.path.join(ckpt_dir, f"model_vecnormalize_{steps}_steps.pkl")) as tmp:
+            model.get_vec_normalize_env().save(tmp)
     if run.has_replay_buffer:
-        model.save_replay_buffer(os.path.join(ckpt_dir, f"model_replay_buffer_{steps}_steps.pkl"))
-    print(f"\n{tag}: checkpoint at {steps} steps in {ckpt_dir}; continue with --resume {run.run_dir}")
+        with written_atomically(os.path.join(ckpt_dir, f"model_replay_buffer_{steps}_steps.pkl")) as tmp:
+            model.save_replay_buffer(tmp)
+    with written_atomically(os.path.join(ckpt_dir, f"model_{steps}_steps.zip")) as tmp:
+        model.save(tmp)
+    if tag is not None:
+        print(f"\n{tag}: checkpoint at {steps} steps in {ckpt_dir}; continue with --resume {run.run_dir}")
 
 
 def _learn(run: _Run, callbacks, progress: bool) -> None:
@@ -359,9 +374,11 @@ def _learn(run: _Run, callbacks, progress: bool) -> None:
         raise
     finally:
         signal.signal(signal.SIGTERM, previous)
-    model.save(os.path.join(run.run_dir, "model"))
     if model.get_vec_normalize_env() is not None:
-        model.get_vec_normalize_env().save(os.path.join(run.run_dir, "vecnormalize.pkl"))
+        with written_atomically(os.path.join(run.run_dir, "vecnormalize.pkl")) as tmp:
+            model.get_vec_normalize_env().save(tmp)
+    with written_atomically(os.path.join(run.run_dir, "model.zip")) as tmp:
+        model.save(tmp)
     _save_checkpoint(run, "finished")
 
 
@@ -381,14 +398,16 @@ def _selection_recorder(run_dir: str):
 
     class RecordSelection(BaseCallback):
         def _on_step(self) -> bool:
+            best = os.path.join(run_dir, "best")
             vec_normalize = self.model.get_vec_normalize_env()
             if vec_normalize is not None:  # the statistics the selected model ran with, beside it for its loader
-                vec_normalize.save(os.path.join(run_dir, "best", "vecnormalize.pkl"))
-            path = os.path.join(run_dir, "best", "selection.json")
+                with written_atomically(os.path.join(best, "vecnormalize.pkl")) as tmp:
+                    vec_normalize.save(tmp)
+            with written_atomically(os.path.join(best, "best_model.zip")) as tmp:
+                self.model.save(tmp)
             record = {"steps": int(self.parent.num_timesteps), "mean_reward": float(self.parent.best_mean_reward)}
-            with open(path + ".tmp", "w") as f:
-                json.dump(record, f)
-            os.replace(path + ".tmp", path)  # a kill mid-write leaves the previous record
+            # after the model: a kill between the two leaves a record that a later best will replace
+            write_text_atomically(os.path.join(best, "selection.json"), json.dumps(record))
             return True
 
     return RecordSelection()
