@@ -7,7 +7,7 @@ import pickle
 
 import numpy as np
 
-__all__ = ["SB3Policy", "load_sb3_policy", "model_env_kwargs"]
+__all__ = ["SB3Policy", "load_sb3_policy", "model_env_kwargs", "play_options"]
 
 # options that shape training episodes only; evaluation uses its own horizon and initial ball
 _TRAINING_ONLY = ("horizon", "init_radius", "keepout_penalty", "outside_penalty", "tracking_penalty",
@@ -86,9 +86,15 @@ def _trained_env_kwargs(path: str) -> dict:
     return {}
 
 
-def model_env_kwargs(path: str) -> dict:
-    """Scenario options a model was trained with (its residual mode, for instance), less the
+def play_options(env_kwargs: dict) -> dict:
+    """The scenario options a model trained with ``env_kwargs`` plays in: those less the
     training-only ones, the observation options and a list of follower counts (mixed-N training)."""
-    return {k: v for k, v in _trained_env_kwargs(path).items()
+    return {k: v for k, v in env_kwargs.items()
             if k not in _TRAINING_ONLY and k not in OBSERVATION_KEYS
             and not (k == "n_followers" and isinstance(v, list))}
+
+
+def model_env_kwargs(path: str) -> dict:
+    """Scenario options a model was trained with (its residual mode, for instance): the
+    :func:`play_options` of its card."""
+    return play_options(_trained_env_kwargs(path))

@@ -95,12 +95,16 @@ def score(spec: str, n_leaders: int = 1, protocol: Protocol = PROTOCOL, scenario
 
 
 def tasks_for(spec: str) -> list[Task]:
-    """The tasks a spec can act in: a model's, by the leaders on its card; every task otherwise."""
+    """The tasks a spec can act in: with a model in it (``plan:MODEL`` too), those with the leaders
+    on the model's card; every task otherwise."""
     from agents.loading import policy_env_kwargs
     from agents.spec import parse_policy_spec
 
     parsed = parse_policy_spec(spec)
-    if parsed.kind != "model":
+    node = parsed
+    while node.kind != "model" and node.base is not None:
+        node = node.base
+    if node.kind != "model":
         return list(TASKS)
     m = int(policy_env_kwargs(parsed).get("n_leaders", 1))
     return [task for task in TASKS if task.n_leaders == m]

@@ -327,9 +327,11 @@ def _write_config(path: str, env_kwargs: dict, args: argparse.Namespace, selecte
     :func:`agents.sb3.model_env_kwargs`) and how it was made."""
     import yaml
 
+    from agents.sb3 import play_options
     from confine_env import registered_id
 
-    config = {"algo": "ppo", "made_by": "python -m baselines.distill", "env_id": registered_id(env_kwargs),
+    config = {"algo": "ppo", "made_by": "python -m baselines.distill",
+              "env_id": registered_id(play_options(env_kwargs)),
               "hyperparams": {"env_kwargs": env_kwargs},
               "distill": {k: v for k, v in vars(args).items() if k not in ("out", "save")},
               "selected": selected}

@@ -209,6 +209,9 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.suite and args.record:
+        raise SystemExit("confine evaluate: --record writes the single-scenario table's record; the suite keeps "
+                         "its own results.jsonl (drop --record or --suite)")
     if args.suite:
         from baselines.generalization import format_suite_table, run_suite
 
@@ -227,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
                     gif=not args.no_gif, planner=parse_planner_options(args.planner), **extra)
     if args.record:
         command = "confine evaluate " + shlex.join(sys.argv[1:] if argv is None else argv)
-        write_record(args.record, {**provenance(command.strip()),
+        write_record(args.record, {**provenance(command.strip()), "overrides": extra,
                                    **results_json(rows, args.scenario, args.episodes, args.seed, args.init_radius)})
     print(format_table(rows))
     print(f"\n{args.episodes} episodes per policy, env seeds {args.seed}..{args.seed + args.episodes - 1}; "

@@ -22,6 +22,7 @@ import json
 import os
 import re
 import shlex
+import shutil
 import signal
 import sys
 import zipfile
@@ -30,6 +31,7 @@ from typing import Any
 
 import yaml
 
+from agents.sb3 import play_options
 from baselines.atomic import write_text_atomically, written_atomically
 from baselines.policy_kwargs import parse_policy_kwargs
 from confine_env import registered_id
@@ -231,7 +233,7 @@ def _new_run(request: RunRequest) -> tuple[str, dict]:
     scenario = hp["env_kwargs"].get("scenario", "case1")
     run_dir = request.run_dir or os.path.join("runs", f"{request.algo}_{request.recipe or scenario}_s{request.seed}")
     # the id the model is played on (its fixed options are the ones it was trained with)
-    config = {"algo": request.algo, "seed": request.seed, "env_id": registered_id(hp["env_kwargs"]),
+    config = {"algo": request.algo, "seed": request.seed, "env_id": registered_id(play_options(hp["env_kwargs"])),
               "recipe": request.recipe,
               "hyperparams": hp, "eval_episodes": request.eval_episodes,
               "checkpoint_every": request.checkpoint_every, "init_from": request.init_from}
@@ -300,7 +302,8 @@ def _build(run_dir: str, config: dict, resumed: bool) -> _Run:
     eval_episodes = config["eval_episodes"]
     eval_env = make_vec_env(eval_kw, min(n, eval_episodes), SELECTION_SEED + seed, normalize, stats, training=False)
     if last is not None:
-        model = cls.load(last[0], env=venv, device="cpu")
+        # checkpoints from before the float64 action space resume in today's (the same values)
+        model = cls.load(last[0], env=venv, device="cpu", custom_objects={"action_space": venv.action_space})
         buffer = os.path.join(ckpt_dir, f"model_replay_buffer_{last[1]}_steps.pkl")
         if cls.__name__ == "SAC" and os.path.exists(buffer):
             model.load_replay_buffer(buffer)
@@ -383,31 +386,53 @@ def _learn(run: _Run, callbacks, progress: bool) -> None:
 
 
 def selection_record(run_dir: str) -> dict[str, Any]:
-    """``best/selection.json`` of a run: the selected model's ``steps`` and ``mean_reward``, or ``{}``."""
-    path = os.path.join(run_dir, "best", "selection.json")
+    """``best/selection.json`` of a run: the selected model's ``steps`` and ``mean_reward``, or ``{}``
+    (a selection that a kill interrupted is finished first, or dropped if it was incomplete)."""
+    best = os.path.join(run_dir, "best")
+    _finish_selection(best)
+    path = os.path.join(best, "selection.json")
     if not os.path.exists(path):
         return {}
     with open(path) as f:
         return json.load(f)
 
 
+_SELECTION_FILES = ("vecnormalize.pkl", "best_model.zip", "selection.json")  # the record last: it commits
+
+
+def _finish_selection(best: str) -> None:
+    """Move a complete pending selection (``best/pending/``, whose record is written last) into
+    ``best/``, the record last; remove an incomplete one."""
+    pending = os.path.join(best, "pending")
+    if not os.path.isdir(pending):
+        return
+    if os.path.exists(os.path.join(pending, "selection.json")):
+        for name in _SELECTION_FILES:
+            if os.path.exists(os.path.join(pending, name)):
+                os.replace(os.path.join(pending, name), os.path.join(best, name))
+    shutil.rmtree(pending)
+
+
 def _selection_recorder(run_dir: str):
-    """EvalCallback's ``callback_on_new_best``: writes ``best/selection.json``, so that ``--resume``
-    knows the score to beat and the run folder says which checkpoint won."""
+    """EvalCallback's ``callback_on_new_best``: saves the new best model with ``best/selection.json``,
+    so that ``--resume`` knows the score to beat and the run folder says which checkpoint won. The
+    three files are written into ``best/pending/``, the record last, then moved into ``best/``: a
+    kill at any moment leaves the old selection or the new one whole."""
     from stable_baselines3.common.callbacks import BaseCallback  # SB3 loads only when training
 
     class RecordSelection(BaseCallback):
         def _on_step(self) -> bool:
             best = os.path.join(run_dir, "best")
+            pending = os.path.join(best, "pending")
+            shutil.rmtree(pending, ignore_errors=True)  # an incomplete one from before a kill
+            os.makedirs(pending)
             vec_normalize = self.model.get_vec_normalize_env()
             if vec_normalize is not None:  # the statistics the selected model ran with, beside it for its loader
-                with written_atomically(os.path.join(best, "vecnormalize.pkl")) as tmp:
-                    vec_normalize.save(tmp)
-            with written_atomically(os.path.join(best, "best_model.zip")) as tmp:
-                self.model.save(tmp)
+                vec_normalize.save(os.path.join(pending, "vecnormalize.pkl"))
+            self.model.save(os.path.join(pending, "best_model.zip"))
             record = {"steps": int(self.parent.num_timesteps), "mean_reward": float(self.parent.best_mean_reward)}
-            # after the model: a kill between the two leaves a record that a later best will replace
-            write_text_atomically(os.path.join(best, "selection.json"), json.dumps(record))
+            write_text_atomically(os.path.join(pending, "selection.json"), json.dumps(record))
+            _finish_selection(best)
             return True
 
     return RecordSelection()

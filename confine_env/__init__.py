@@ -51,15 +51,15 @@ def register_envs() -> None:
 MULTI_LEADER_ID = "confine_env/multi_leader-v1"  # the PettingZoo id (confine_env.multi_leader_v1)
 
 
-def registered_id(options: dict) -> str:
-    """The id a model trained with these env options is played on, and the one its model card
-    names: with several leaders the PettingZoo env's, else the Gymnasium id whose fixed options
-    ``options`` has (the most specific one)."""
+def registered_id(options: dict) -> str | None:
+    """The id a model that plays in these env options is played on, and the one its model card
+    names: with several leaders the PettingZoo env's, else the Gymnasium id whose fixed options are
+    exactly ``options`` (a model's options less the training-only and observation ones:
+    :func:`agents.sb3.play_options`); ``None`` when no registered id plays them."""
     if int(options.get("n_leaders", 1)) > 1:
         return MULTI_LEADER_ID
-    matches = [env_id for env_id, fixed in REGISTERED_IDS.items()
-               if all(options.get(k) == v for k, v in fixed.items())]
-    return max(matches, key=lambda env_id: len(REGISTERED_IDS[env_id]))
+    rest = {k: v for k, v in options.items() if k != "n_leaders"}
+    return next((env_id for env_id, fixed in REGISTERED_IDS.items() if fixed == rest), None)
 
 
 # The flat module paths of releases before the subpackages: each still imports, as a thin module

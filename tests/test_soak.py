@@ -22,3 +22,22 @@ def test_three_leaders_diving_at_their_nearest_follower_are_counted_as_integrati
     run = run_share(Config(3, 6, 10.0), "dive", steps=4 * 256, seed=0, max_substeps=2_000)
     assert run["integration_failed"] > 0
     assert run["non_finite"] == 0
+
+
+def test_a_non_finite_state_is_counted_and_fails_the_run(monkeypatch):
+    import soak
+
+    from confine_env.core.episodes import EpisodeBatch
+
+    step = EpisodeBatch.step
+
+    def poisoned(self, actions):
+        out = step(self, actions)
+        out.infos["followers"][0, 0, 0] = float("nan")
+        return out
+
+    monkeypatch.setattr(EpisodeBatch, "step", poisoned)
+    run = run_share(Config(1, 6, 10.0), "random", steps=2 * 256, seed=0)
+    assert run["non_finite"] == 2  # one per step
+    monkeypatch.setattr(soak, "CONFIGS", (Config(1, 6, 10.0),))
+    assert soak.main(["--steps", "1280", "--leaders", "random"]) == 1

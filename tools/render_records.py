@@ -38,7 +38,8 @@ def _improvement(metric: dict) -> str:
 def _recorded_by(record: dict, detail: str = "") -> str:
     """Where a table comes from: the command and the commit (the record also holds the date and the
     processor; the pages carry neither)."""
-    return f"Recorded by `{record['command']}`{detail} at commit `{(record['commit'] or '?')[:10]}`."
+    changes = " with uncommitted changes" if record.get("uncommitted_changes") else ""
+    return f"Recorded by `{record['command']}`{detail} at commit `{(record['commit'] or '?')[:10]}`{changes}."
 
 
 def render_multi_seed(record: dict, view: str | None = None) -> str:
@@ -137,16 +138,20 @@ def render_evaluate(record: dict, view: str | None = None) -> str:
 
 def render_leaderboard(record: dict, view: str | None = None) -> str:
     """``confine benchmark``'s scorecard of every leader, then, for the learned ones trained over
-    several seeds, the IQM of their seeds beside the shipped model (from the ``seeds_`` records)."""
+    several seeds, the IQM of their seeds beside the shipped model (from the ``seeds_`` records);
+    view ``scorecard``: the scorecard alone."""
     from baselines.benchmark import format_scorecard
 
     p = record["protocol"]
     lines = [format_scorecard(record["rows"]), "",
-             f"Success: {p['episodes']} episodes from the paper's 0.125 ball (env seeds {p['episode_seed']}.."
+             f"Success: {p['episodes']} episodes from the scenario's ball (0.125 in Case 1, 0.5 in Case 2; env seeds "
+             f"{p['episode_seed']}.."
              f"{p['episode_seed'] + p['episodes'] - 1}); r50: {p['roa_samples']} draws per radius (seed "
              f"{p['roa_seed']:,}). " + _recorded_by(record)]
+    if view not in (None, "scorecard"):
+        raise ValueError(f"record leaderboard has the views scorecard and the full page, not {view!r}")
     seeds = sorted(RECORDS.glob("seeds_*.json"))
-    if seeds:
+    if seeds and view is None:
         lines += ["", "| learned leader | Case 1 success: IQM over training seeds (95% CI) | r50: IQM (95% CI) | "
                   "shipped model: success, r50 | training seeds |", "|---|---|---|---|---|"]
         for path in seeds:

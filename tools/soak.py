@@ -101,10 +101,14 @@ def run_share(config: Config, kind: str, steps: int, seed: int, max_substeps: in
         counts["lane_steps"] += LANES
         counts["episodes"] += int(ended.sum())
         counts["integration_failed"] += int((reasons == failed_code).sum())
-        values = (out.obs, out.reward, info["followers"], info["leader"])
+        # the lanes that ended were reset in this step: their last state is in final_obs / final_info
+        observations = [out.obs] if out.final_obs is None else [out.obs, out.final_obs[ended]]
+        infos = [info] if out.final_info is None else [info, {k: v[ended] for k, v in out.final_info.items()}]
+        values = [out.reward, *observations, *(i[key] for i in infos for key in ("followers", "leader"))]
         counts["non_finite"] += int(sum((~np.isfinite(v)).sum() for v in values))
-        counts["outside_space"] += int(((out.obs < space.low) | (out.obs > space.high)).any(axis=2).sum())
-        counts["max_substeps"] = max(counts["max_substeps"], int(info["substeps"].max()))
+        outside = [((o < space.low) | (o > space.high)).any(axis=2) for o in observations]
+        counts["outside_space"] += int(sum(o.sum() for o in outside))
+        counts["max_substeps"] = max(counts["max_substeps"], *(int(i["substeps"].max(initial=0)) for i in infos))
         if k % 500 == 0:
             rss.append(round(_rss_mb(), 1))
     run = {"config": asdict(config), "leader": kind, **counts, "seconds": time.perf_counter() - t0, "rss_mb": rss}

@@ -92,7 +92,9 @@ class ConfineEnv(EpisodeLengthSpec, RenderingMixin, gym.Env):
     ``ceil(horizon / dt)`` steps; ``horizon`` defaults to the scenario's T (the paper's final
     time). The env truncates itself because the step count depends on ``dt`` and the scenario;
     ``env.spec.max_episode_steps`` is that count for every scenario and override (the registered
-    spec has none), so time-aware wrappers see the true length.
+    spec has none), so time-aware wrappers see the true length. Re-making from a made env's spec
+    with another ``horizon`` or ``dt`` keeps that spec's ``TimeLimit``: pass
+    ``max_episode_steps=-1`` to ``gym.make`` then.
 
     ``info`` has the same keys and dtypes after every reset and step: ``"t"``, ``"followers"``
     ((N, 4) absolute ``[x, y, vx, vy]``), ``"leader"`` (2,), ``"leader_velocity"`` (2,, physical

@@ -52,7 +52,8 @@ class ConfineVectorEnv(EpisodeLengthSpec, VectorEnv):
 
     def __init__(self, num_envs: int = 1, scenario="case1", observation_encoding: str = "plain",
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
-                 num_threads: int = 1, max_followers: int | None = None, **overrides: Any):
+                 num_threads: int = 1, max_followers: int | None = None, max_episode_steps: int | None = None,
+                 **overrides: Any):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array' for the vector env (a window is ConfineEnv's "
                              f"render_mode='human'), got {render_mode!r}")
@@ -66,6 +67,11 @@ class ConfineVectorEnv(EpisodeLengthSpec, VectorEnv):
             raise ValueError(f"n_leaders must be 1 for the vector env, got {self.scenario.leader.count}; several "
                              "leaders are the PettingZoo env confine_env.multi_leader_v1 (or, batched for "
                              "training, confine_env.wrappers.sb3.ConfineSB3VecEnv(n_leaders=M))")
+        # gym.make_vec passes a spec's max_episode_steps (this env's own length, on a made env's spec)
+        if max_episode_steps is not None and int(max_episode_steps) != self.scenario.max_steps:
+            raise ValueError(f"max_episode_steps: the vector env ends its episodes after the scenario's "
+                             f"{self.scenario.max_steps} steps (ceil(horizon / dt)); set horizon instead, got "
+                             f"{max_episode_steps}")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.autoreset_mode = mode
         self.episodes = EpisodeBatch(self.scenario, num_envs, observation_encoding, num_threads, mode, max_followers)
@@ -79,9 +85,7 @@ class ConfineVectorEnv(EpisodeLengthSpec, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
-        obs, infos = self.episodes.reset(seed, options)
-        if self._renderer is not None:
-            self._renderer.clear()
+        obs, infos = self.episodes.reset(seed, options)  # the renderer restarts a lane's trails when its time goes back
         return obs[:, 0], _with_masks(infos)
 
     def step(self, actions):

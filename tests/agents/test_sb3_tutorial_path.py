@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.sb3 import OBSERVATION_KEYS, load_sb3_policy, model_env_kwargs
-from confine_env import REGISTERED_IDS, registered_id
+from agents.sb3 import OBSERVATION_KEYS, load_sb3_policy, model_env_kwargs, play_options
+from confine_env import REGISTERED_IDS, make_scenario, registered_id
 
 pytest.importorskip("stable_baselines3")
 from stable_baselines3 import PPO  # noqa: E402
@@ -21,8 +21,8 @@ from stable_baselines3.common.monitor import Monitor  # noqa: E402
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "..", "baselines", "models")
 CARDS = sorted(f[: -len(".config.yml")] for f in os.listdir(MODELS) if f.endswith(".config.yml"))
-SINGLE_LEADER = [name for name in CARDS if registered_id(
-    yaml.safe_load(open(os.path.join(MODELS, f"{name}.config.yml")))["hyperparams"]["env_kwargs"]) in REGISTERED_IDS]
+SINGLE_LEADER = [name for name in CARDS if registered_id(play_options(
+    yaml.safe_load(open(os.path.join(MODELS, f"{name}.config.yml")))["hyperparams"]["env_kwargs"])) in REGISTERED_IDS]
 
 
 def _card(name: str) -> dict:
@@ -44,7 +44,30 @@ def test_every_card_names_the_id_its_training_options_give():
     assert {"ppo_case1", "ppo_generalist", "ppo_distilled"} <= set(SINGLE_LEADER)
     for name in CARDS:
         card = _card(name)
-        assert card["env_id"] == registered_id(card["hyperparams"]["env_kwargs"]), name
+        assert card["env_id"] == registered_id(play_options(card["hyperparams"]["env_kwargs"])), name
+
+
+@pytest.mark.parametrize("name", SINGLE_LEADER)
+def test_the_cards_id_makes_the_scenario_the_model_plays_in(name):
+    path = os.path.join(MODELS, f"{name}.zip")
+    assert gym.make(_card(name)["env_id"]).unwrapped.scenario == make_scenario("case1", **model_env_kwargs(path))
+
+
+def test_an_id_is_named_only_for_the_options_it_fixes():
+    assert registered_id({}) == "confine_env/Confine-v0"
+    assert registered_id({"residual": -1, "residual_scale": 0.5}) == "confine_env/ConfineResidual-v0"
+    assert registered_id({"residual": -1}) is None  # residual_scale 1: no registered id plays it
+    assert registered_id({"residual": 1, "residual_scale": 0.5}) is None
+    assert registered_id({"scenario": "case2"}) is None
+
+
+@pytest.mark.parametrize("name", SINGLE_LEADER)
+def test_sb3_loads_a_shipped_model_onto_the_cards_env(name):
+    """PPO.load(path, env=...) checks that the spaces agree (the zips carry the float64 action space)."""
+    card = _card(name)
+    observation = {k: v for k, v in card["hyperparams"]["env_kwargs"].items() if k in OBSERVATION_KEYS}
+    model = PPO.load(os.path.join(MODELS, f"{name}.zip"), env=gym.make(card["env_id"], **observation), device="cpu")
+    assert model.action_space == gym.make(card["env_id"]).action_space
 
 
 @pytest.mark.parametrize("name", SINGLE_LEADER)
@@ -64,7 +87,7 @@ def test_sb3s_tutorial_lines_on_the_cards_id_play_as_the_documented_path(name):
 def test_the_readmes_three_lines_score_what_the_readme_says():
     model = PPO.load(os.path.join(MODELS, "ppo_case1.zip"), device="cpu")
     env = Monitor(gym.make("confine_env/ConfineResidual-v0"))
-    env.reset(seed=10_000)  # the first episode of confine evaluate's held-out seeds
+    env.reset(seed=10_000)  # seeds the env's generator; evaluate_policy's own resets continue from it
     mean, _ = evaluate_policy(model, env, n_eval_episodes=2)
     assert mean > 6000  # the README: 6282.6 +- 6.0 over 200 episodes of 6284 steps; Confine-v0 gives -647
 

@@ -75,3 +75,23 @@ def test_a_bad_line_inside_the_log_is_an_error(tmp_path):
     log.write_text('{"a": 1}\nnot json\n{"a": 2}\n')
     with pytest.raises(ValueError):
         read_jsonl(log)
+
+
+def test_a_selection_cut_short_is_dropped_and_a_complete_one_is_finished(tmp_path):
+    import json
+
+    from baselines.train import selection_record
+
+    best = tmp_path / "best"
+    (best / "pending").mkdir(parents=True)
+    (best / "best_model.zip").write_text("old model")
+    (best / "selection.json").write_text(json.dumps({"steps": 100, "mean_reward": 1.0}))
+    (best / "pending" / "best_model.zip").write_text("new model")  # killed before its record
+    assert selection_record(str(tmp_path)) == {"steps": 100, "mean_reward": 1.0}
+    assert (best / "best_model.zip").read_text() == "old model" and not (best / "pending").exists()
+
+    (best / "pending").mkdir()
+    (best / "pending" / "best_model.zip").write_text("new model")
+    (best / "pending" / "selection.json").write_text(json.dumps({"steps": 200, "mean_reward": 2.0}))
+    assert selection_record(str(tmp_path)) == {"steps": 200, "mean_reward": 2.0}  # killed after it: finished
+    assert (best / "best_model.zip").read_text() == "new model" and not (best / "pending").exists()

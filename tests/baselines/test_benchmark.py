@@ -45,6 +45,8 @@ def test_each_spec_plays_the_tasks_it_can_act_in():
     assert tasks_for("open_loop:cw") == list(TASKS)
     assert [t.name for t in tasks_for(os.path.join(MODELS, "ppo_case1.zip"))] == ["case1", "case2"]
     assert [t.name for t in tasks_for(os.path.join(MODELS, "ppo_m3.zip"))] == ["case1_m3"]
+    assert [t.name for t in tasks_for("plan:" + os.path.join(MODELS, "ppo_m2.zip"))] == ["case1_m2"]
+    assert tasks_for("plan:open_loop") == list(TASKS)
 
 
 def test_the_command_prints_the_scorecard_and_writes_its_record(tmp_path, capsys):

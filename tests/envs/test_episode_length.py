@@ -36,10 +36,23 @@ def test_the_default_scenarios_length_is_on_the_spec():
     assert gym.make(ENV_ID).spec.max_episode_steps == 6284  # Case 1: T = 40 pi at dt = 0.02
 
 
-def test_a_shorter_time_limit_of_gym_make_is_kept_and_a_longer_one_is_not_reported():
+def test_a_time_limit_of_gym_make_is_gymnasiums_and_the_envs_own_spec_keeps_its_length():
+    """gym.make's TimeLimit reports its own limit on the outer spec (Gymnasium's TimeLimit.spec);
+    a longer one never acts, since the env ends its episodes first."""
     assert gym.make(ENV_ID, max_episode_steps=100).spec.max_episode_steps == 100
     env = gym.make(ENV_ID, horizon=0.5, max_episode_steps=10_000)
+    assert env.spec.max_episode_steps == 10_000
     assert env.unwrapped.spec.max_episode_steps == 25 == _episode_length(env)
+
+
+def test_remaking_from_a_made_envs_spec_gives_the_same_length():
+    env = gym.make(ENV_ID, horizon=0.4)
+    again = gym.make(env.spec)
+    assert again.spec.max_episode_steps == 20 == _episode_length(again)
+    envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", horizon=0.3)
+    assert gym.make_vec(envs.spec, num_envs=2, vectorization_mode="vector_entry_point").spec.max_episode_steps == 15
+    with pytest.raises(ValueError, match="max_episode_steps: the vector env ends its episodes after"):
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=7)
 
 
 def test_time_aware_observation_counts_to_the_true_length():

@@ -378,8 +378,9 @@ def run_tests(repo: Path, tests: tuple[str, ...], cache: Path, timeout: float) -
            "MPLBACKEND": "Agg", "SDL_VIDEODRIVER": "dummy"}
     env.pop("COVERAGE_PROCESS_START", None)
     start = time.monotonic()
+    # its own process group, so that a timeout kills pytest's children too (process_group: Python 3.11+)
     proc = subprocess.Popen([sys.executable, "-m", "pytest", *tests, *PYTEST], cwd=repo, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, preexec_fn=os.setsid)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, process_group=0)
     try:
         out, _ = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
