@@ -144,14 +144,15 @@ def main(argv: list[str] | None = None) -> int:
                    help="a smoke run: 8 episodes and 32 draws at radii 0.1 and 0.3 (not the protocol)")
     args = p.parse_args(argv)
     protocol = Protocol(episodes=8, roa_samples=32, radii=(0.1, 0.3)) if args.quick else PROTOCOL
+    command = "confine benchmark " + shlex.join(sys.argv[1:] if argv is None else argv)
+    started = provenance(command.strip())  # the code that ran is the one at the start
     rows = []
     for spec in args.specs or DEFAULT_SPECS:
         rows.append(scorecard(spec, protocol))
         print(format_scorecard(rows[-1:]).splitlines()[-1], flush=True)
     print("\n" + format_scorecard(rows))
     if args.record:
-        command = "confine benchmark " + shlex.join(sys.argv[1:] if argv is None else argv)
-        write_record(args.record, {**provenance(command.strip()), "protocol": asdict(protocol),
+        write_record(args.record, {**started, "protocol": asdict(protocol),
                                    "tasks": [asdict(t) for t in TASKS], "rows": rows})
     return 0
 

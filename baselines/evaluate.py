@@ -220,6 +220,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n{format_suite_table(rows)}\n\n{args.episodes} episodes per variant and policy, env seeds "
               f"{args.seed}..{args.seed + args.episodes - 1}; results in {out}/")
         return 0
+    command = "confine evaluate " + shlex.join(sys.argv[1:] if argv is None else argv)
+    started = provenance(command.strip()) if args.record else None  # the code that ran is the one at the start
     extra = {"n_leaders": args.n_leaders} if args.n_leaders > 1 else {}
     if args.horizon is not None:
         extra["horizon"] = args.horizon
@@ -229,8 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = evaluate(specs, args.scenario, args.episodes, args.seed, args.init_radius, args.out,
                     gif=not args.no_gif, planner=parse_planner_options(args.planner), **extra)
     if args.record:
-        command = "confine evaluate " + shlex.join(sys.argv[1:] if argv is None else argv)
-        write_record(args.record, {**provenance(command.strip()), "overrides": extra,
+        write_record(args.record, {**started, "overrides": extra,
                                    **results_json(rows, args.scenario, args.episodes, args.seed, args.init_radius)})
     print(format_table(rows))
     print(f"\n{args.episodes} episodes per policy, env seeds {args.seed}..{args.seed + args.episodes - 1}; "

@@ -164,11 +164,13 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or os.path.join("results", "seeds", model.name)
     record_path = args.record or os.path.join("results", "records", f"seeds_{model.name}.json")
     figure = args.figure or os.path.join("docs", "images", f"seeds_{model.name}_profile.png")
+    command = "python -m baselines.multi_seed " + " ".join(argv)
+    started = provenance(command)  # the code that ran is the one at the start
     if args.aggregate_only:
         with open(record_path) as f:
             record = json.load(f)
         record["aggregate"] = aggregate(record["per_seed"], record["baseline"], figure)
-        record["aggregate_provenance"] = provenance("python -m baselines.multi_seed " + " ".join(argv))
+        record["aggregate_provenance"] = started
         write_record(record_path, record)
         print(f"re-aggregated {record_path}; wrote {figure}")
         return 0
@@ -181,8 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     shipped = score(model.shipped)
     os.makedirs(os.path.dirname(record_path) or ".", exist_ok=True)
     protocol = PROTOCOL.__dict__ | {"radii": list(PROTOCOL.radii)}
-    command = "python -m baselines.multi_seed " + " ".join(argv)
-    record = {**provenance(command), "model": model.name, "protocol": protocol,
+    record = {**started, "model": model.name, "protocol": protocol,
               "seeds": args.seeds, "per_seed": per_seed, "baseline": baseline, "shipped": shipped,
               "aggregate": aggregate(per_seed, baseline, figure)}
     write_record(record_path, record)

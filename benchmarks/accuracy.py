@@ -55,11 +55,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--method", nargs="*", default=["dopri5"], help="Runge-Kutta pairs (confine_env.core.tableaus)")
     p.add_argument("--record", default=None, help="write the run as a record (results/records/accuracy.json)")
     args = p.parse_args(argv)
+    command = "python -m benchmarks.accuracy " + " ".join(sys.argv[1:] if argv is None else argv)
+    started = provenance(command.strip())  # the code that ran is the one at the start
     rows = [measure(tol, method=method) for method in args.method for tol in args.tol]
     print(table(rows))
     if args.record:
-        command = "python -m benchmarks.accuracy " + " ".join(sys.argv[1:] if argv is None else argv)
-        write_record(args.record, {**provenance(command.strip()), "rows": rows})
+        write_record(args.record, {**started, "rows": rows})
     return 0
 
 

@@ -436,13 +436,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="results/throughput.json")
     p.add_argument("--record", default=None, help="also write the run as a record (results/records/bench.json)")
     args = p.parse_args(argv)
+    started = provenance("confine bench" + (" --quick" if args.quick else ""))  # the code at the start
     res = run(args.quick)
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w") as f:
         json.dump(res, f, indent=2, default=str)
     if args.record:
-        command = "confine bench" + (" --quick" if args.quick else "")
-        write_record(args.record, {**provenance(command), "results": json.loads(json.dumps(res, default=str))})
+        write_record(args.record, {**started, "results": json.loads(json.dumps(res, default=str))})
     print(summary(res), "", table(res), sep="\n")
     print(f"\nJSON: {args.out}")
     return 0

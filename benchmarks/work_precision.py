@@ -352,6 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--figure", default=None, help="write the work-precision diagram to this PNG")
     p.add_argument("--record", default=None, help="write the run as a record (results/records/work_precision.json)")
     args = p.parse_args(argv)
+    started = provenance("python -m benchmarks.work_precision" + (" --quick" if args.quick else ""))  # at the start
     start = time.perf_counter()
     sizes = Sizes.quick() if args.quick else Sizes()
     names = args.workload or ["case1-open-loop", "case1-random", "case2-open-loop"]
@@ -393,8 +394,7 @@ def main(argv: list[str] | None = None) -> int:
             best = fastest_peer_ratio(rows, name)
             if best:
                 ratios[name] = {"ratio": best[0], "peer": asdict(best[1])}
-        command = "python -m benchmarks.work_precision" + (" --quick" if args.quick else "")
-        write_record(args.record, {**provenance(command), "sizes": asdict(sizes), "wall_s": time.perf_counter() - start,
+        write_record(args.record, {**started, "sizes": asdict(sizes), "wall_s": time.perf_counter() - start,
                                    "rows": [asdict(r) for r in rows], "closest_peer": ratios})
     return 0
 

@@ -134,6 +134,12 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     configs = [c for c in CONFIGS if args.n_leaders is None or c.n_leaders in args.n_leaders]
     shares = list(itertools.product(configs, args.leaders))
+    command = "python tools/soak.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    started = None
+    if args.record:  # the code that ran is the one at the start
+        from benchmarks.records import provenance
+
+        started = provenance(command.strip())
     per_share = int(args.steps) // len(shares)
     t0 = time.perf_counter()
     budget = None if args.max_substeps is None else int(args.max_substeps)
@@ -150,10 +156,9 @@ def main(argv: list[str] | None = None) -> int:
               "wall_s": time.perf_counter() - t0, "total": total, "runs": runs}
     print(json.dumps({**total, "wall_s": round(report["wall_s"], 1)}))
     if args.record:
-        from benchmarks.records import provenance, write_record
+        from benchmarks.records import write_record
 
-        command = "python tools/soak.py " + " ".join(sys.argv[1:] if argv is None else argv)
-        write_record(args.record, {**provenance(command.strip()), **report})
+        write_record(args.record, {**started, **report})
     bad = total["integration_failed"] + total["non_finite"] + total["outside_space"]
     return 1 if bad else 0
 
