@@ -9,15 +9,16 @@ import os
 import gymnasium as gym
 import numpy as np
 import pytest
-import yaml
 
-from agents.sb3 import OBSERVATION_KEYS, load_sb3_policy, model_env_kwargs, play_options
-from confine_env import REGISTERED_IDS, make_scenario, registered_id
-
+yaml = pytest.importorskip("yaml")  # the train extra: cards are YAML, models need SB3
 pytest.importorskip("stable_baselines3")
+
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.evaluation import evaluate_policy  # noqa: E402
 from stable_baselines3.common.monitor import Monitor  # noqa: E402
+
+from agents.sb3 import OBSERVATION_KEYS, load_sb3_policy, model_env_kwargs, play_options  # noqa: E402
+from confine_env import REGISTERED_IDS, make_scenario, registered_id  # noqa: E402
 
 MODELS = os.path.join(os.path.dirname(__file__), "..", "..", "baselines", "models")
 CARDS = sorted(f[: -len(".config.yml")] for f in os.listdir(MODELS) if f.endswith(".config.yml"))
