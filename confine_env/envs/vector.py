@@ -49,6 +49,7 @@ class ConfineVectorEnv(EpisodeLengthSpec, VectorEnv):
     opt-in, bit-identical to one thread). See the module docstring."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
+    _renderer = None  # also when __init__ raises: VectorEnv.__del__ closes the env
 
     def __init__(self, num_envs: int = 1, scenario="case1", observation_encoding: str = "plain",
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, render_mode: str | None = None,

@@ -58,6 +58,8 @@ class ConfineSB3VecEnv(_CheckedRows, VecEnv):
     ``observation_encoding``, ``num_threads``). With ``render_mode="rgb_array"``, ``get_images``
     gives each row its episode's frame, so SB3's ``render()`` and ``VecVideoRecorder`` work."""
 
+    _renderer = None
+
     def __init__(self, num_envs: int = 1, n_leaders: int = 1, scenario="case1", observation_encoding: str = "plain",
                  num_threads: int = 1, max_followers: int | None = None, render_mode: str | None = None,
                  **overrides: Any):
