@@ -83,7 +83,7 @@ MOVED_MODULES: dict[str, tuple[str, ...]] = {
     "open_loop": ("confine_env.core.open_loop_path",),
     "env": ("confine_env.envs.single",),
     "vector_env": ("confine_env.envs.vector",),
-    "rendering": ("confine_env.envs.rendering",),
+    "rendering": ("confine_env.core.rendering",),
     "sb3_vec_env": ("confine_env.wrappers.sb3",),
     "roa": ("confine_env.analysis.roa", "confine_env.analysis.stats", "confine_env.analysis.plots",
             "confine_env.core.policy"),

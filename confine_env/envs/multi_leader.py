@@ -16,8 +16,8 @@ from confine_env import MULTI_LEADER_ID
 from confine_env.core.engine import BatchEngine, action_space, check_action
 from confine_env.core.observations import state_space
 from confine_env.core.params import check_range
+from confine_env.core.rendering import RenderingMixin
 from confine_env.core.scenarios import make_scenario
-from confine_env.envs.rendering import RenderingMixin
 
 __all__ = ["env", "parallel_env", "raw_env", "MultiLeaderEnv"]
 

@@ -9,9 +9,9 @@ import numpy as np
 
 from confine_env.core.engine import BatchEngine, action_space, check_action
 from confine_env.core.randomization import Randomization, draw_scenario, randomized_slots
+from confine_env.core.rendering import RENDER_FPS, RenderingMixin
 from confine_env.core.scenarios import make_scenario
 from confine_env.envs.episode_length import EpisodeLengthSpec
-from confine_env.envs.rendering import RENDER_FPS, RenderingMixin
 
 __all__ = ["ConfineEnv"]
 

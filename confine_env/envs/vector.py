@@ -36,9 +36,9 @@ from gymnasium.vector.utils import batch_space
 
 from confine_env.core.engine import action_space, check_action
 from confine_env.core.episodes import EpisodeBatch, as_autoreset_mode
+from confine_env.core.rendering import RENDER_FPS
 from confine_env.core.scenarios import make_scenario
 from confine_env.envs.episode_length import EpisodeLengthSpec
-from confine_env.envs.rendering import RENDER_FPS
 
 __all__ = ["ConfineVectorEnv"]
 
@@ -106,7 +106,7 @@ class ConfineVectorEnv(EpisodeLengthSpec, VectorEnv):
         if self.render_mode is None:
             return None
         if self._renderer is None:
-            from confine_env.envs.rendering import Renderer
+            from confine_env.core.rendering import Renderer
 
             self._renderer = Renderer(self.scenario, self.render_mode, self.metadata["render_fps"])
         return tuple(self._renderer.draw(self.engine, lane) for lane in range(self.num_envs))

@@ -140,7 +140,7 @@ class ConfineSB3VecEnv(_CheckedRows, VecEnv):
         if self._render_mode is None:
             return [None for _ in range(self.num_envs)]
         if self._renderer is None:
-            from confine_env.envs.rendering import RENDER_FPS, Renderer
+            from confine_env.core.rendering import RENDER_FPS, Renderer
 
             self._renderer = Renderer(self.scenario, self._render_mode, RENDER_FPS)
         frames = [self._renderer.draw(self.episodes.engine, lane) for lane in range(self.n_episodes)]

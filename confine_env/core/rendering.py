@@ -1,4 +1,5 @@
-"""Drawing for ``render_mode`` ``"rgb_array"`` (headless) and ``"human"`` (a pygame window).
+"""Drawing for ``render_mode`` ``"rgb_array"`` (headless) and ``"human"`` (a pygame window): the
+scene of one lane of an engine, for the envs and the SB3 adapter alike.
 
 Loaded lazily: pygame is only needed when rendering (``pip install "confine-env[plot]"``).
 """
