@@ -34,6 +34,7 @@ import numpy as np
 
 from agents.loading import policy_env_kwargs
 from agents.spec import parse_policy_spec
+from baselines.atomic import write_text_atomically
 from baselines.rollouts import run_episodes
 from benchmarks.records import provenance, write_record
 from confine_env.analysis.stats import wilson_interval
@@ -82,9 +83,7 @@ def evaluate(specs: list[str], scenario: str = "case1", episodes: int = 200, see
     if out:
         os.makedirs(out, exist_ok=True)
         write_record(os.path.join(out, "results.json"), results_json(rows, scenario, episodes, seed, init_radius))
-        with open(os.path.join(out, "table.md.tmp"), "w") as f:  # then a rename: a kill leaves no half table
-            f.write(format_table(rows) + "\n")
-        os.replace(os.path.join(out, "table.md.tmp"), os.path.join(out, "table.md"))
+        write_text_atomically(os.path.join(out, "table.md"), format_table(rows) + "\n")
         if recorded:
             plot_episodes(recorded, os.path.join(out, "episodes.png"))
             if gif:
