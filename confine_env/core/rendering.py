@@ -95,6 +95,10 @@ class Renderer:
             return None
         return np.transpose(np.array(pg.surfarray.pixels3d(s)), (1, 0, 2)).copy()
 
+    def frames(self, engine) -> list[np.ndarray]:
+        """Every lane's frame, in lane order (the vector envs' ``render``)."""
+        return [self.draw(engine, lane) for lane in range(engine.num_envs)]
+
     def close(self) -> None:
         if self.window is not None:
             self.pg.display.quit()

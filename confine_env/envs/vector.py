@@ -109,7 +109,7 @@ class ConfineVectorEnv(EpisodeLengthSpec, VectorEnv):
             from confine_env.core.rendering import Renderer
 
             self._renderer = Renderer(self.scenario, self.render_mode, self.metadata["render_fps"])
-        return tuple(self._renderer.draw(self.engine, lane) for lane in range(self.num_envs))
+        return tuple(self._renderer.frames(self.engine))
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """The attribute ``name`` (a method called once with the arguments), once per lane;

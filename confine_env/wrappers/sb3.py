@@ -143,7 +143,7 @@ class ConfineSB3VecEnv(_CheckedRows, VecEnv):
             from confine_env.core.rendering import RENDER_FPS, Renderer
 
             self._renderer = Renderer(self.scenario, self._render_mode, RENDER_FPS)
-        frames = [self._renderer.draw(self.episodes.engine, lane) for lane in range(self.n_episodes)]
+        frames = self._renderer.frames(self.episodes.engine)
         return [frame for frame in frames for _ in range(self.n_leaders)]
 
 
