@@ -95,10 +95,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _delegate(command: str, argv: list[str]) -> int:
-    """``train``, ``evaluate`` and ``benchmark`` own their argument parsers (baselines/train.py,
+    """``train``, ``evaluate`` and ``benchmark`` own their argument parsers (baselines/train_command.py,
     evaluate.py, benchmark.py)."""
     if command == "train":
-        from baselines.train import main as sub_main
+        from baselines.train_command import main as sub_main
     elif command == "benchmark":
         from baselines.benchmark import main as sub_main
     else:

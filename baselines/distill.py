@@ -1,7 +1,8 @@
 """Distil the planning leader into a feedforward SB3 policy (MlpPolicy or EgocentricPolicy), DAgger-style.
 
-``python -m baselines.distill --save baselines/models/ppo_distilled.zip`` (the defaults are the
-shipped recipe of ``docs/planning.md``: the student starts from ``baselines/models/ppo_case1.zip``)
+``python -m baselines.distill --save model.zip`` (the defaults are the distill stage of the recipe
+``baselines/recipes/ppo_distilled.yml``, the student the shipped ``baselines/models/ppo_case1.zip``;
+``confine train --recipe ppo_distilled`` runs the whole recipe, the student trained first)
 
 Each iteration plays a batch of episodes of the student's env (the teacher plays iteration 0),
 from initial balls spread over ``--radii``, and asks the teacher for its action in every state the
@@ -181,36 +182,71 @@ def select_score(scenario, model_path: str, samples: int, radius: float, seed: i
     return confinement_probability(scenario, load_sb3_policy(model_path), radius, samples, seed).fraction
 
 
-def main(argv: list[str] | None = None) -> int:
+DEFAULTS_RECIPE = "ppo_distilled"  # the argument defaults are this recipe's distill stage
+
+
+def _defaults() -> dict:
+    """The options of :data:`DEFAULTS_RECIPE`'s distill stage, the student the shipped Case 1 model
+    (the recipe's is its own first stage)."""
+    from baselines.recipe_schema import load_recipe
+
+    options = dict(load_recipe(DEFAULTS_RECIPE).stage("distill").options)
+    options["student"] = TEACHER_BASE
+    options.setdefault("planner", None)
+    return options
+
+
+def argv_of(options: dict) -> list[str]:
+    """The command-line arguments of ``options`` (argument names with ``_``, as in a recipe)."""
+    argv = []
+    for key, value in options.items():
+        flag = "--" + key.replace("_", "-")
+        if value is None:
+            continue
+        if key == "planner":
+            argv += [a for option in value for a in (flag, option)]
+        elif isinstance(value, list):
+            argv += [flag, *map(str, value)]
+        else:
+            argv += [flag, str(value)]
+    return argv
+
+
+def build_parser() -> argparse.ArgumentParser:
+    d = _defaults()
     p = argparse.ArgumentParser(prog="python -m baselines.distill", description=__doc__.splitlines()[0])
-    p.add_argument("--teacher", choices=["student", "base"], default="student",
+    p.add_argument("--teacher", choices=["student", "base"], default=d["teacher"],
                    help="the planner corrects the current student (expert iteration) or the fixed --teacher-base")
-    p.add_argument("--teacher-base", default=TEACHER_BASE, help="the model a --teacher base planner corrects")
-    p.add_argument("--student", default=TEACHER_BASE, help="initial student weights (an SB3 PPO model)")
-    p.add_argument("--iterations", type=int, default=72)
-    p.add_argument("--lanes-per-radius", type=int, default=128)
-    p.add_argument("--radii", type=float, nargs="+", default=[0.3, 0.4, 0.5, 0.6, 0.7, 0.8])
-    p.add_argument("--horizon", type=float, default=20.0, help="episode length of the collection runs [time]")
-    p.add_argument("--epochs", type=int, default=20)
-    p.add_argument("--window", type=int, default=4,
+    p.add_argument("--teacher-base", default=d["teacher_base"], help="the model a --teacher base planner corrects")
+    p.add_argument("--student", default=d["student"], help="initial student weights (an SB3 PPO model)")
+    p.add_argument("--iterations", type=int, default=d["iterations"])
+    p.add_argument("--lanes-per-radius", type=int, default=d["lanes_per_radius"])
+    p.add_argument("--radii", type=float, nargs="+", default=d["radii"])
+    p.add_argument("--horizon", type=float, default=d["horizon"], help="episode length of the collection runs [time]")
+    p.add_argument("--epochs", type=int, default=d["epochs"])
+    p.add_argument("--window", type=int, default=d["window"],
                    help="fit on the data of the last WINDOW iterations only (0: all of them, DAgger's aggregate)")
-    p.add_argument("--lr", type=float, default=3e-4)
-    p.add_argument("--batch", type=int, default=4096)
-    p.add_argument("--fit-threads", type=int, default=2,
-                   help="torch threads of the regression: 2 is 1.6x faster on an idle 2-core machine, "
-                        "about 50x slower with the other core busy")
+    p.add_argument("--lr", type=float, default=d["lr"])
+    p.add_argument("--batch", type=int, default=d["batch"])
+    p.add_argument("--fit-threads", type=int, default=d["fit_threads"],
+                   help="torch threads of the regression (the performance page has their cost)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=2,
+    p.add_argument("--workers", type=int, default=d["workers"],
                    help="processes that collect the radius groups (the data do not depend on it)")
-    p.add_argument("--planner", action="append", metavar="KEY=VALUE", default=None,
+    p.add_argument("--planner", action="append", metavar="KEY=VALUE", default=d["planner"],
                    help="the teacher's planner options (default: " + " ".join(TEACHER_OPTIONS) + ")")
-    p.add_argument("--correction-weight", type=float, default=0.0,
+    p.add_argument("--correction-weight", type=float, default=d["correction_weight"],
                    help="extra weight of the states where the teacher corrects its base policy")
-    p.add_argument("--selection-seed", type=int, default=4_000_000)
-    p.add_argument("--selection-samples", type=int, default=400)
-    p.add_argument("--selection-radius", type=float, default=0.5)
+    p.add_argument("--selection-seed", type=int, default=d["selection_seed"])
+    p.add_argument("--selection-samples", type=int, default=d["selection_samples"])
+    p.add_argument("--selection-radius", type=float, default=d["selection_radius"])
     p.add_argument("--out", default="results/distill")
     p.add_argument("--save", default=None, help="copy the selected student here (a .zip)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
 
     import torch

@@ -2,11 +2,11 @@
 
 ``python -m baselines.multi_seed --model ppo_case1 [--seeds 0 1 2 3 4] [--parallel 2]``
 
-For the model's recipe (:data:`MODELS`), each seed is trained with ``confine train`` into
-``<out>/seed_<S>``, or resumed from its last checkpoint there, so a stopped run loses nothing and
-a finished one is not trained again. Each seed's model is the one the recipe's own selection rule
-picked (``best/best_model.zip``: the best checkpoint on selection episodes that evaluation never
-draws). Every seed's model and the paper's open loop are then evaluated on the same held-out
+For a shipped model's recipe (:data:`MODELS`, :mod:`baselines.recipe`), each seed runs ``confine
+train --recipe MODEL --seed S`` into ``<out>/seed_<S>``, which resumes a stopped run and finds a
+finished one, so a stop loses nothing. Each seed's model is the one its recipe builds
+(``<out>/seed_<S>/model.zip``: its own selection rule, on episodes that evaluation never draws).
+Every seed's model and the open loop with as many leaders are then evaluated on the same held-out
 protocol (:data:`baselines.benchmark.PROTOCOL`, the benchmark's):
 
 * success over the whole Case 1 horizon on 200 episodes from the paper's 0.125 ball (env seeds
@@ -20,66 +20,77 @@ seed's model beats the open loop. A performance-profile figure goes beside the r
 (``--record``, JSON) holds the command, the commit, the date, the processor, every seed's numbers
 and the aggregates; ``tools/render_records.py`` renders the docs' tables from it.
 
-The shipped model is chosen by a rule fixed before these runs: it stays the shipped file (seed
-0's selected checkpoint, trained before), whose own numbers stand beside the aggregate.
+The shipped model is chosen by a rule fixed before these runs: it is the recipe's seed 0 (the
+shipped file, trained before), whose own numbers stand beside the aggregate.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from baselines.benchmark import PROTOCOL, score
+from baselines.recipe_schema import MODELS as MODELS_DIR
+from baselines.recipe_schema import load_recipe
 from benchmarks.records import provenance, write_record
 
 ROOT = Path(__file__).resolve().parents[1]
 BOOTSTRAP_SEED = 0  # the bootstrap's draws: fixed, so that a record's intervals can be recomputed exactly
 
 
-@dataclass(frozen=True)
-class ModelRecipe:
-    """How ``confine train`` builds one shipped model: its arguments, the shipped file, its baseline."""
-
-    name: str
-    train_args: tuple[str, ...]
-    shipped: str
-    baseline: str = "open_loop:cw"
-
-
-MODELS = {
-    "ppo_case1": ModelRecipe("ppo_case1", (), "baselines/models/ppo_case1.zip"),
-    "ppo_generalist": ModelRecipe("ppo_generalist", ("--recipe", "generalist"), "baselines/models/ppo_generalist.zip"),
-}
+MODELS = ("ppo_case1", "ppo_generalist", "ppo_m2", "ppo_m3", "ppo_distilled")  # recipes of shipped models
+BASELINE = "open_loop:cw"  # with the model's number of leaders: the paper's leader, or the phased open loop
 
 
 def run_dir(out: str, seed: int) -> str:
     return os.path.join(out, f"seed_{seed}")
 
 
-def train_seed(model: ModelRecipe, out: str, seed: int) -> dict:
-    """Train (or resume, or find finished) one seed; returns its wall time and selected model."""
+def train_seed(model: str, out: str, seed: int) -> dict:
+    """Run (or resume, or find finished) the recipe ``model`` for one seed; returns its training
+    wall time and its model."""
     path = run_dir(out, seed)
-    if os.path.exists(os.path.join(path, "config.yml")):
-        cmd = ["confine", "train", "--resume", path, "--no-progress"]
-    else:
-        cmd = ["confine", "train", *model.train_args, "--seed", str(seed), "--run-dir", path, "--no-progress"]
+    cmd = ["confine", "train", "--recipe", model, "--seed", str(seed), "--run-dir", path, "--no-progress"]
     os.makedirs(path, exist_ok=True)
     t0 = time.perf_counter()
     with open(os.path.join(path, "multi_seed.log"), "a") as log:
         subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
-    selected = os.path.join(path, "best", "best_model.zip")
-    if not os.path.exists(selected):
-        raise RuntimeError(f"{path}: training finished without a selected model (best/best_model.zip)")
-    return {"seed": seed, "command": " ".join(cmd), "wall_s": time.perf_counter() - t0, "model": selected}
+    walls = [training_wall_s(os.path.join(path, stage.name)) for stage in load_recipe(model).stages
+             if stage.kind == "train"]
+    wall = None if None in walls else sum(walls)
+    return {"seed": seed, "command": " ".join(cmd), "wall_s": time.perf_counter() - t0 if wall is None else wall,
+            "model": os.path.join(path, "model.zip")}
+
+
+def n_leaders(model: str) -> int:
+    """The leaders of the shipped model's card."""
+    from agents.sb3 import model_env_kwargs
+
+    return int(model_env_kwargs(str(MODELS_DIR / f"{load_recipe(model).shipped}.zip")).get("n_leaders", 1))
+
+
+def training_wall_s(run_dir: str) -> float | None:
+    """The seconds a run trained, from its TensorBoard events (first to last, summed over the
+    event files, one per start or resume), so that a finished run found again keeps its training
+    time; ``None`` without events."""
+    from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+
+    total = 0.0
+    files = sorted(Path(run_dir, "tb").rglob("events.out.tfevents.*"))
+    for path in files:
+        times = [event.wall_time for event in EventFileLoader(str(path)).Load()]
+        if times:
+            total += max(times) - min(times)
+    return total if files else None
 
 
 def _score(scored: dict, metric: str) -> float:
@@ -150,9 +161,9 @@ def _profile(per_seed: list[dict], baseline: dict, path: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--model", required=True, choices=sorted(MODELS))
+    p.add_argument("--model", required=True, choices=MODELS, help="a shipped model's recipe")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
-    p.add_argument("--parallel", type=int, default=2, help="trainings side by side (2 on 2 cores)")
+    p.add_argument("--parallel", type=int, default=2, help="trainings, then scorings, side by side (2 on 2 cores)")
     p.add_argument("--out", default=None, help="run folders (default results/seeds/<model>)")
     p.add_argument("--record", default=None, help="the record (default results/records/seeds_<model>.json)")
     p.add_argument("--aggregate-only", action="store_true",
@@ -160,15 +171,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--figure", default=None,
                    help="the performance profile (default docs/images/seeds_<model>_profile.png)")
     args = p.parse_args(argv)
-    model = MODELS[args.model]
-    out = args.out or os.path.join("results", "seeds", model.name)
-    record_path = args.record or os.path.join("results", "records", f"seeds_{model.name}.json")
-    figure = args.figure or os.path.join("docs", "images", f"seeds_{model.name}_profile.png")
+    model = args.model
+    out = args.out or os.path.join("results", "seeds", model)
+    record_path = args.record or os.path.join("results", "records", f"seeds_{model}.json")
+    figure = args.figure or os.path.join("docs", "images", f"seeds_{model}_profile.png")
     command = "python -m baselines.multi_seed " + " ".join(argv)
     started = provenance(command)  # the code that ran is the one at the start
     if args.aggregate_only:
         with open(record_path) as f:
             record = json.load(f)
+        for run in record["per_seed"]:
+            wall = training_wall_s(os.path.join(run_dir(out, run["seed"]), "train"))
+            if wall is not None:
+                run["train_wall_s"] = wall
         record["aggregate"] = aggregate(record["per_seed"], record["baseline"], figure)
         record["aggregate_provenance"] = started
         write_record(record_path, record)
@@ -178,12 +193,16 @@ def main(argv: list[str] | None = None) -> int:
         trained = list(pool.map(lambda s: train_seed(model, out, s), args.seeds))
     for t in trained:
         print(f"seed {t['seed']}: {t['model']} ({t['wall_s']:.0f} s)", flush=True)
-    per_seed = [{**score(t["model"]), "seed": t["seed"], "train_wall_s": t["wall_s"]} for t in trained]
-    baseline = score(model.baseline)
-    shipped = score(model.shipped)
+    m = n_leaders(model)
+    specs = [t["model"] for t in trained] + [BASELINE, str(MODELS_DIR / f"{load_recipe(model).shipped}.zip")]
+    spawn = multiprocessing.get_context("spawn")  # fresh workers: no forked torch or numba state
+    with ProcessPoolExecutor(max_workers=max(1, args.parallel), mp_context=spawn) as pool:  # the same numbers anywhere
+        scored = list(pool.map(score, specs, [m] * len(specs)))
+    per_seed = [{**s, "seed": t["seed"], "train_wall_s": t["wall_s"]} for s, t in zip(scored, trained)]
+    baseline, shipped = scored[-2:]
     os.makedirs(os.path.dirname(record_path) or ".", exist_ok=True)
     protocol = PROTOCOL.__dict__ | {"radii": list(PROTOCOL.radii)}
-    record = {**started, "model": model.name, "protocol": protocol,
+    record = {**started, "model": model, "n_leaders": m, "protocol": protocol,
               "seeds": args.seeds, "per_seed": per_seed, "baseline": baseline, "shipped": shipped,
               "aggregate": aggregate(per_seed, baseline, figure)}
     write_record(record_path, record)

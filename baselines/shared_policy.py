@@ -6,8 +6,10 @@ seen from each leader). SuperSuit 3.11's ``concat_vec_envs_v1`` has no ``seed()`
 ``PPO(seed=...)`` calls it; :class:`SeededVecEnv` gives it SB3's contract (the seed is applied at
 the next ``reset``) instead of dropping seeds.
 
-``python -m baselines.shared_policy --n-leaders 2 --timesteps 200000 --seed 0 --out runs/shared``
-trains and saves ``model.zip``. Requires the ``multiagent`` and ``train`` extras.
+``python -m baselines.shared_policy --recipe ppo_m2 --timesteps 200000 --seed 0 --out runs/shared``
+trains the recipe's run (its PPO hyperparameters, env options and number of leaders; ``--timesteps``
+and ``--copies`` override its ``n_timesteps`` and ``n_envs``) through SuperSuit instead of the
+native vector env, and saves ``model.zip``. Requires the ``multiagent`` and ``train`` extras.
 """
 
 from __future__ import annotations
@@ -54,21 +56,22 @@ def make_shared_vec_env(n_copies: int = 8, **env_kwargs: Any) -> SeededVecEnv:
 
 
 def train_shared(n_leaders: int = 2, timesteps: int = 200_000, seed: int = 0, n_copies: int = 8,
-                 out: str | None = None, **env_kwargs: Any):
-    """PPO with one policy for all leaders; returns the model (saved to ``out/model.zip``)."""
+                 out: str | None = None, recipe: str = "ppo_m2", **env_kwargs: Any):
+    """PPO with one policy for all leaders, with the PPO hyperparameters of ``recipe``'s train
+    stage; returns the model (saved to ``out/model.zip``)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor
 
     from baselines.policy_kwargs import parse_policy_kwargs
-    from baselines.train import load_hyperparams
+    from baselines.recipe_schema import train_settings
 
     torch.set_num_threads(1)
     venv = VecMonitor(make_shared_vec_env(n_copies, n_leaders=n_leaders, **env_kwargs))
-    # the single-leader PPO hyperparameters (baselines/hyperparams/ppo.yml), with batches that fit
-    hp = load_hyperparams("ppo")
+    hp, _ = train_settings(recipe)
     keep = ("n_steps", "n_epochs", "gamma", "gae_lambda", "learning_rate", "ent_coef", "clip_range")
     kwargs = {k: hp[k] for k in keep if k in hp}
+    # batches that fit the slots (copies x leaders), which are fewer than the native env's lanes
     kwargs["batch_size"] = min(int(hp.get("batch_size", 64)), kwargs.get("n_steps", 2048) * venv.num_envs)
     model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
                 policy_kwargs=parse_policy_kwargs(hp.get("policy_kwargs")), **kwargs)
@@ -80,26 +83,26 @@ def train_shared(n_leaders: int = 2, timesteps: int = 200_000, seed: int = 0, n_
 
 
 def main(argv: list[str] | None = None) -> int:
+    from baselines.recipe_schema import train_settings
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--n-leaders", type=int, default=2)
-    p.add_argument("--timesteps", type=int, default=200_000)
+    p.add_argument("--recipe", default="ppo_m2", help="the recipe whose train stage this trains (baselines/recipes)")
+    p.add_argument("--timesteps", type=int, default=None, help="override the recipe's n_timesteps")
+    p.add_argument("--copies", type=int, default=None, help="env copies (default the recipe's n_envs)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--copies", type=int, default=8)
-    p.add_argument("--horizon", type=float, default=30.0)
-    p.add_argument("--init-radius", type=float, default=0.25)
-    p.add_argument("--residual", type=int, default=-1, choices=[-1, 1, 0],
-                   help="correct the phased open-loop leaders (orbit direction), or 0 for a plain policy")
     p.add_argument("--out", default="runs/shared")
     args = p.parse_args(argv)
-    # the single-leader recipe: short episodes that end at the first violation, a small tracking term
-    residual = {"residual": args.residual, "residual_scale": 0.5} if args.residual else {}
-    train_shared(args.n_leaders, args.timesteps, args.seed, args.copies, args.out, horizon=args.horizon,
-                 init_radius=args.init_radius, terminate_on_violation=True, tracking_penalty=0.5, **residual)
-    if residual:  # evaluation reads the env options a model was trained with from this file
-        import yaml
+    hp, env_kwargs = train_settings(args.recipe)
+    n_leaders = int(env_kwargs.pop("n_leaders", 1))
+    timesteps = args.timesteps or int(float(hp["n_timesteps"]))
+    train_shared(n_leaders, timesteps, args.seed, args.copies or int(hp["n_envs"]), args.out, args.recipe,
+                 **env_kwargs)
+    import yaml
 
-        write_text_atomically(os.path.join(args.out, "model.config.yml"),
-                              yaml.safe_dump({"hyperparams": {"env_kwargs": residual}}))
+    # evaluation reads the env options a model was trained with from this file
+    write_text_atomically(os.path.join(args.out, "model.config.yml"),
+                          yaml.safe_dump({"recipe": args.recipe, "seed": args.seed,
+                                          "hyperparams": {"env_kwargs": {**env_kwargs, "n_leaders": n_leaders}}}))
     print(f"model in {args.out}/model.zip")
     return 0
 

@@ -1,4 +1,4 @@
-"""Train a learned leader with stable-baselines3: ``confine train`` or ``python -m baselines.train``.
+"""One SB3 training run of a learned leader, resumable: what ``confine train`` runs (:mod:`baselines.train_command`).
 
 A run folder (``--run-dir``, default ``runs/<algo>_<scenario>_s<seed>``) holds everything needed
 to trace and continue a result: ``config.yml`` (hyperparameters and arguments), ``command.txt``,
@@ -8,15 +8,18 @@ neither training nor evaluation draws; ``selection.json`` names its step and sco
 ``model.zip`` (+ ``vecnormalize.pkl``). ``--resume RUN_DIR`` continues from the last checkpoint; an interrupt
 (Ctrl-C or SIGTERM) writes a checkpoint before exiting, so no finished work is lost.
 
-Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (rl-zoo3's format, keyed by env
-id); ``--timesteps`` and ``--n-envs`` override theirs, ``--env-kwargs key=value`` adds env options.
-As in rl-zoo3, ``learning_rate`` and ``clip_range`` may be ``lin_<start>``: linear from ``start``
-at the first step to 0 at the last (``--hyperparams learning_rate=lin_3e-4``).
+``confine train --recipe NAME --seed S`` runs a recipe as it is written (:mod:`baselines.recipe`:
+one file per model, with its stages), this module its train stages. Without ``--recipe`` a run starts from the train stage of
+the recipe ``--base`` (default ``ppo_case1``, or ``sac_case1`` for ``--algo sac``), whose values
+``--timesteps``, ``--n-envs``, ``--eval-episodes``, ``--checkpoint-every``, ``--hyperparams
+key=value`` and ``--env-kwargs key=value`` override. As in rl-zoo3, ``learning_rate`` and
+``clip_range`` may be ``lin_<start>``: linear from ``start`` at the first step to 0 at the last
+(``--hyperparams learning_rate=lin_3e-4``). ``baselines/hyperparams/<algo>.yml`` holds the same
+Case 1 runs in rl-zoo3's format, keyed by env id (tested equal to the recipes).
 """
 
 from __future__ import annotations
 
-import argparse
 import glob
 import json
 import os
@@ -46,16 +49,15 @@ _ZOO_ONLY = {"n_envs", "n_timesteps", "policy", "env_kwargs", "normalize", "env_
 
 
 def load_hyperparams(algo: str, env_id: str = ENV_ID) -> dict[str, Any]:
-    """The entry ``env_id`` of ``hyperparams/<algo>.yml``: an env id (rl-zoo3 reads those) or the
-    name of a recipe (``generalist``: ``confine train --recipe generalist``)."""
+    """The entry ``env_id`` of ``hyperparams/<algo>.yml`` (rl-zoo3's file, keyed by env id)."""
     path = os.path.join(HYPERPARAMS, f"{algo}.yml")
     if not os.path.exists(path):
         raise ValueError(f"no hyperparameters for algo {algo!r} ({path})")
     with open(path) as f:
         table = yaml.safe_load(f)
     if env_id not in table:
-        recipes = sorted(k for k in table if "/" not in k and k != "training-env")
-        raise ValueError(f"{path} has no entry for {env_id!r}; recipes: {recipes}")
+        ids = sorted(k for k in table if "/" in k)
+        raise ValueError(f"{path} has no entry for {env_id!r}; env ids: {ids}")
     return dict(table[env_id])
 
 
@@ -154,41 +156,46 @@ def _readable(path: str) -> bool:
         return False
 
 
-def _last_checkpoint(run_dir: str) -> tuple[str, int] | None:
-    """The newest complete checkpoint ``(path, steps)`` of a run, or ``None``."""
+def checkpoints(run_dir: str) -> list[tuple[int, str]]:
+    """A run's complete checkpoints ``(steps, path)``, oldest first (a zip that a kill cut short is left out)."""
     found = []
     for path in glob.glob(os.path.join(run_dir, "checkpoints", "model_*_steps.zip")):
         match = re.search(r"model_(\d+)_steps\.zip$", path)
         if match:
             found.append((int(match.group(1)), path))
-    for steps, path in sorted(found, reverse=True):
-        if _readable(path):
-            return path, steps
-    return None
+    return [(steps, path) for steps, path in sorted(found) if _readable(path)]
+
+
+def _last_checkpoint(run_dir: str) -> tuple[str, int] | None:
+    """The newest complete checkpoint ``(path, steps)`` of a run, or ``None``."""
+    found = checkpoints(run_dir)
+    return (found[-1][1], found[-1][0]) if found else None
 
 
 @dataclass(frozen=True)
 class RunRequest:
-    """A new training run: the entry of ``hyperparams/<algo>.yml`` (``recipe``, default the env id's)
-    with its overrides, the seed, and the run's bookkeeping. ``timesteps`` and ``n_envs`` override
-    the entry's ``n_timesteps`` and ``n_envs``, ``env_kwargs`` and ``hyperparams`` add to its own;
-    ``init_from`` starts from a PPO model's policy weights (:mod:`baselines.warm_start`). Model
-    selection plays ``eval_episodes`` held-out episodes at every checkpoint, ``checkpoint_every``
-    environment steps."""
+    """A new ad-hoc training run: the train stage of the recipe ``base`` (default
+    :data:`BASES`'s for ``algo``) with overrides, the seed, and the run's bookkeeping.
+    ``timesteps``, ``n_envs``, ``eval_episodes`` and ``checkpoint_every`` override the base's
+    ``n_timesteps``, ``n_envs``, ``eval_episodes`` and ``checkpoint_every``; ``env_kwargs`` and
+    ``hyperparams`` add to its own; ``init_from`` starts from a PPO model's policy weights
+    (:mod:`baselines.warm_start`). Model selection plays ``eval_episodes`` held-out episodes at
+    every checkpoint, every ``checkpoint_every`` environment steps."""
 
     algo: str = "ppo"
     seed: int = 0
-    recipe: str | None = None
+    base: str | None = None
     timesteps: int | None = None
     n_envs: int | None = None
     run_dir: str | None = None
     env_kwargs: dict = field(default_factory=dict)
     hyperparams: dict = field(default_factory=dict)
     init_from: str | None = None
-    eval_episodes: int = 16
-    checkpoint_every: int = 200_000
+    eval_episodes: int | None = None
+    checkpoint_every: int | None = None
 
 
+BASES = {"ppo": "ppo_case1", "sac": "sac_case1"}  # the recipe an ad-hoc run of each algo starts from
 ALGOS = ("ppo", "sac")
 
 
@@ -221,25 +228,58 @@ def train(request: RunRequest | None = None, resume: str | None = None, progress
 
 
 def _new_run(request: RunRequest) -> tuple[str, dict]:
-    """The run folder and ``config.yml`` of a new run (written)."""
+    """The run folder and ``config.yml`` of a new ad-hoc run (written)."""
+    from baselines.recipe_schema import load_recipe
+
     if request.algo not in ALGOS:
         raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {request.algo!r}")
-    hp = {**load_hyperparams(request.algo, request.recipe or ENV_ID), **request.hyperparams}
+    base_name = request.base or BASES[request.algo]
+    base = load_recipe(base_name).train_stage()
+    if base.get("algo", "ppo") != request.algo:
+        raise ValueError(f"recipe {base_name!r} trains {base.get('algo', 'ppo')!r}, not {request.algo!r}")
+    base.pop("output", None)
+    hp = {**base["hyperparams"], **request.hyperparams}
     hp["env_kwargs"] = {**hp.get("env_kwargs", {}), **request.env_kwargs}
     if request.timesteps is not None:
         hp["n_timesteps"] = request.timesteps
     if request.n_envs is not None:
         hp["n_envs"] = request.n_envs
-    scenario = hp["env_kwargs"].get("scenario", "case1")
-    run_dir = request.run_dir or os.path.join("runs", f"{request.algo}_{request.recipe or scenario}_s{request.seed}")
-    # the id the model is played on (its fixed options are the ones it was trained with)
-    config = {"algo": request.algo, "seed": request.seed, "env_id": registered_id(play_options(hp["env_kwargs"])),
-              "recipe": request.recipe,
-              "hyperparams": hp, "eval_episodes": request.eval_episodes,
-              "checkpoint_every": request.checkpoint_every, "init_from": request.init_from}
+    config = {**base, "hyperparams": hp, "seed": request.seed, "base": base_name}
+    for key in ("eval_episodes", "checkpoint_every", "init_from"):
+        if getattr(request, key) is not None:
+            config[key] = getattr(request, key)
+    run_dir = request.run_dir or os.path.join("runs", f"{request.algo}_{base_name}_s{request.seed}")
+    return start_run(run_dir, config), _resumed(run_dir)[1]
+
+
+RUN_KEYS = ("algo", "seed", "hyperparams", "eval_episodes", "checkpoint_every", "init_from")  # what decides a run
+
+
+def start_run(run_dir: str, config: dict) -> str:
+    """Write ``run_dir/config.yml`` for a run of ``config`` (the keys of :data:`RUN_KEYS`, and
+    ``recipe`` or ``base`` naming where it comes from), with the env id it is played on; a folder
+    that already holds a run is kept when that run has the same settings (it resumes), and refused
+    otherwise."""
+    hp = config["hyperparams"]
+    full = {"algo": config.get("algo", "ppo"), "seed": int(config["seed"]),
+            # the id the model is played on (its fixed options are the ones it was trained with)
+            "env_id": registered_id(play_options(hp.get("env_kwargs", {}))),
+            "recipe": config.get("recipe"), "base": config.get("base"), "hyperparams": hp,
+            "eval_episodes": int(config.get("eval_episodes", 16)),
+            "checkpoint_every": int(config.get("checkpoint_every", 200_000)), "init_from": config.get("init_from")}
+    full = {k: v for k, v in full.items() if v is not None or k == "init_from"}
+    path = os.path.join(run_dir, "config.yml")
+    if os.path.exists(path):
+        with open(path) as f:
+            existing = yaml.safe_load(f)
+        differ = [k for k in RUN_KEYS if existing.get(k) != full.get(k)]
+        if differ:
+            raise ValueError(f"{run_dir} holds a run with other settings ({', '.join(differ)}); "
+                             "resume it with --resume, or choose another --run-dir")
+        return run_dir
     os.makedirs(run_dir, exist_ok=True)
-    write_text_atomically(os.path.join(run_dir, "config.yml"), yaml.safe_dump(config, sort_keys=False))
-    return run_dir, config
+    write_text_atomically(path, yaml.safe_dump(full, sort_keys=False))
+    return run_dir
 
 
 def _resumed(run_dir: str) -> tuple[str, dict]:
@@ -247,8 +287,8 @@ def _resumed(run_dir: str) -> tuple[str, dict]:
     selection scores stay comparable with the record's (older folders lack the last two keys)."""
     with open(os.path.join(run_dir, "config.yml")) as f:
         config = yaml.safe_load(f)
-    config.setdefault("eval_episodes", RunRequest.eval_episodes)
-    config.setdefault("checkpoint_every", RunRequest.checkpoint_every)
+    config.setdefault("eval_episodes", 16)  # the values those folders ran with
+    config.setdefault("checkpoint_every", 200_000)
     return run_dir, config
 
 
@@ -436,40 +476,3 @@ def _selection_recorder(run_dir: str):
             return True
 
     return RecordSelection()
-
-
-def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
-    p = parser or argparse.ArgumentParser(prog="confine train", description=__doc__.splitlines()[0])
-    p.add_argument("--algo", default="ppo", choices=["ppo", "sac"])
-    p.add_argument("--recipe", default=None, help="a named entry of hyperparams/<algo>.yml (generalist)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--timesteps", type=float, default=None, help="override n_timesteps")
-    p.add_argument("--n-envs", type=int, default=None)
-    p.add_argument("--run-dir", default=None)
-    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE")
-    p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE", help="override the yml's values")
-    p.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a run from its last checkpoint")
-    p.add_argument("--init-from", default=None, metavar="MODEL",
-                   help="start from a PPO model's policy weights (one with fewer leaders too: baselines.warm_start)")
-    p.add_argument("--eval-episodes", type=int, default=16)
-    p.add_argument("--checkpoint-every", type=int, default=200_000, help="environment steps between checkpoints")
-    p.add_argument("--no-progress", action="store_true")
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        request = RunRequest(args.algo, args.seed, args.recipe, None if args.timesteps is None else int(args.timesteps),
-                             args.n_envs, args.run_dir, _parse_kv(args.env_kwargs), _parse_kv(args.hyperparams),
-                             args.init_from, args.eval_episodes, args.checkpoint_every)
-        run_dir = train(request, args.resume, not args.no_progress,
-                        command=shlex.join(["confine", "train", *(sys.argv[1:] if argv is None else argv)]))
-    except KeyboardInterrupt:
-        return 130
-    print(f"run folder: {run_dir}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -42,6 +42,11 @@ def _recorded_by(record: dict, detail: str = "") -> str:
     return f"Recorded by `{record['command']}`{detail} at commit `{(record['commit'] or '?')[:10]}`{changes}."
 
 
+def _with_leaders(record: dict) -> str:
+    m = record.get("n_leaders", 1)
+    return f" with {m} leaders" if m > 1 else ""
+
+
 def render_multi_seed(record: dict, view: str | None = None) -> str:
     """The per-seed rows, rliable's aggregates, the shipped model and the baseline; with view
     ``brief`` one row of aggregates (the README's)."""
@@ -79,7 +84,8 @@ def render_multi_seed(record: dict, view: str | None = None) -> str:
               f"{_interval(record['baseline']['success'], record['baseline']['success_ci'])} | "
               f"{_interval(record['baseline']['r50'])} |",
               "",
-              f"Success: {p['episodes']} Case 1 episodes from the 0.125 ball (env seeds {p['episode_seed']}.."
+              f"Success: {p['episodes']} Case 1 episodes{_with_leaders(record)} from the 0.125 ball (env seeds "
+              f"{p['episode_seed']}.."
               f"{p['episode_seed'] + p['episodes'] - 1}); r50: {p['roa_samples']} draws per radius (seed "
               f"{p['roa_seed']:,}). " + _recorded_by(record)]
     return "\n".join(lines) + "\n"

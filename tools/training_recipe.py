@@ -1,14 +1,14 @@
-"""CI stage: the README's training recipe, checked against the shipped model's level.
+"""CI stage: the Case 1 recipe, checked against the shipped model's level.
 
-Runs the documented command ``confine train --seed 0`` (baselines/hyperparams/ppo.yml: 6M steps,
-64 native envs; on 2 cores with nothing else running, about 150 s on one processor and 230-260 s
-on another) into a fresh run folder, then evaluates the recipe's model, the one
-model selection picked (``best/best_model.zip``: the 200k-step checkpoint with the best mean
-return on its 16 selection episodes, new ones at each checkpoint, seeds no evaluation draws), with
-``confine evaluate``'s machinery (:func:`baselines.evaluate.evaluate`) on 100 held-out episodes
-(env seeds 10000..10099: the first half of the README's 200) over the full Case 1 horizon. It
-fails unless the success fraction is at least 0.880, the lower end of the shipped model's 95%
-interval in the README (``ppo_case1.zip``: 0.925 [0.880, 0.954]).
+Runs ``confine train --recipe ppo_case1 --seed S`` (``baselines/recipes/ppo_case1.yml``, S the
+shipped card's seed: 6M steps, 64 native envs, a few minutes on 2 cores) into a fresh run folder,
+then evaluates the model it builds, the model selection's pick (the 200k-step checkpoint with the
+best mean return on its 16 selection episodes, seeds no evaluation draws), with ``confine
+evaluate``'s machinery (:func:`baselines.evaluate.evaluate`) on 100 held-out episodes (env seeds
+10000..10099: the first half of the README's 200) over the full Case 1 horizon. It fails unless
+the success fraction reaches the floor on the card (``baselines/models/ppo_case1.config.yml``,
+``held_out``): the lower end of the shipped model's 95% interval, which a test keeps equal to
+the evaluation record.
 
 Why a floor and not the interval: PPO's run depends on the processor's floating-point results
 (PyTorch picks vector kernels by CPU), so the command trains another model on another processor
@@ -30,19 +30,31 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FLOOR = 0.880  # README.md, "Headline results": ppo_case1.zip, success 0.925 [0.880, 0.954] (95% CI)
+CARD = os.path.join(ROOT, "baselines", "models", "ppo_case1.config.yml")
+
+
+def card() -> dict:
+    import yaml
+
+    with open(CARD) as f:
+        return yaml.safe_load(f)
+
+
+def floor() -> float:
+    """The lower end of the shipped model's held-out 95% interval, from its card."""
+    return float(card()["held_out"]["success_ci"][0])
 
 
 def train(run_dir: str) -> str:
-    """``confine train --seed 0`` into ``run_dir`` (removed first); returns the selected model's path."""
+    """The card's recipe and seed into ``run_dir`` (removed first); returns the model it builds."""
     if os.path.exists(run_dir):
         shutil.rmtree(run_dir)
     confine = shutil.which("confine")
     cmd = [confine] if confine else [sys.executable, "-m", "baselines.cli"]
-    cmd += ["train", "--seed", "0", "--run-dir", run_dir, "--no-progress"]
+    cmd += ["train", "--recipe", card()["recipe"], "--seed", str(card()["seed"]), "--run-dir", run_dir, "--no-progress"]
     print("$", " ".join(cmd), flush=True)
     subprocess.run(cmd, cwd=ROOT, check=True)
-    return os.path.join(run_dir, "best", "best_model.zip")
+    return os.path.join(run_dir, "model.zip")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -63,10 +75,11 @@ def main(argv: list[str] | None = None) -> int:
     print(format_table(rows))
     row = rows[0]
     wins = round(row.success_rate * row.episodes)
-    ok = row.success_rate >= FLOOR
+    lowest = floor()
+    ok = row.success_rate >= lowest
     print(f"\ntraining {trained - start:.0f} s, evaluation {time.monotonic() - trained:.0f} s; success "
           f"{wins}/{row.episodes} = {row.success_rate:.3f}: {'at least' if ok else 'BELOW'} the shipped model's "
-          f"lower 95% bound {FLOOR:.3f}")
+          f"lower 95% bound {lowest:.3f} (its card)")
     return 0 if ok else 1
 
 

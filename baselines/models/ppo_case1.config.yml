@@ -1,4 +1,5 @@
 algo: ppo
+recipe: ppo_case1
 seed: 0
 env_id: confine_env/ConfineResidual-v0
 hyperparams:
@@ -23,3 +24,13 @@ hyperparams:
     tracking_penalty: 0.5
 eval_episodes: 16
 checkpoint_every: 200000
+shipped: the final model (model.zip) of this recipe's train stage with seed 0, on an Intel Xeon, before
+  the recipe's output became the model selection's pick (docs/research-log.md, The Case 1 recipe on two
+  processors); on other processors the same seed trains other networks
+held_out:
+  command: confine evaluate (results/records/evaluate.json)
+  episodes: 200
+  success: 0.925
+  success_ci:
+  - 0.8799563897637055
+  - 0.954025082815618

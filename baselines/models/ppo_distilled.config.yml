@@ -1,5 +1,8 @@
 algo: ppo
-made_by: python -m baselines.distill
+recipe: ppo_distilled
+seed: 0
+made_by: 'confine train --recipe ppo_distilled --seed 0 (stages: the recipe ppo_case1, then python -m
+  baselines.distill; the shipped file distilled the shipped ppo_case1.zip)'
 env_id: confine_env/ConfineResidual-v0
 hyperparams:
   env_kwargs:

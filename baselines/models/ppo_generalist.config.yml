@@ -1,7 +1,7 @@
 algo: ppo
+recipe: ppo_generalist
 seed: 0
 env_id: confine_env/ConfineResidual-v0
-recipe: generalist
 hyperparams:
   n_envs: 96
   n_timesteps: 6000000.0
@@ -35,3 +35,13 @@ hyperparams:
 eval_episodes: 16
 checkpoint_every: 200000
 init_from: null
+shipped: the final model (model.zip) of this recipe's train stage with seed 0, trained on another processor
+  before the recipe's output became the model selection's pick (the rule the multi-seed runs fixed); on
+  other processors the same seed trains other networks
+held_out:
+  command: confine evaluate (results/records/evaluate.json)
+  episodes: 200
+  success: 1.0
+  success_ci:
+  - 0.9811546736227335
+  - 1.0

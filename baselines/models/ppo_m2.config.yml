@@ -1,7 +1,7 @@
 algo: ppo
+recipe: ppo_m2
 seed: 0
 env_id: confine_env/multi_leader-v1
-recipe: null
 hyperparams:
   n_envs: 64
   n_timesteps: 24000000

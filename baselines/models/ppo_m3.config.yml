@@ -1,5 +1,7 @@
 algo: ppo
-made_by: python -m baselines.distill
+recipe: ppo_m3
+seed: 0
+made_by: 'confine train --recipe ppo_m3 --seed 0 (stages: the recipe ppo_m3_ppo, then python -m baselines.distill)'
 env_id: confine_env/multi_leader-v1
 hyperparams:
   env_kwargs:
@@ -40,17 +42,7 @@ selected:
   fit_s: 20.323569536209106
   select_s: 11.38101077079773
   elapsed_s: 1763.3706986904144
-recipe: >-
-  (1) confine train --seed 0 --env-kwargs n_leaders=3 init_radius=0.4 leash_factor=2.0
-  terminate_on_leash=true "horizon=[2.0, 2.0, 30.0]" --hyperparams "eval_env_kwargs={terminate_on_leash: false}"
-  use_sde=True sde_sample_freq=8 policy=EgocentricPolicy learning_rate=lin_3e-4 --timesteps 16e6
-  --eval-episodes 64 --checkpoint-every 400000 --run-dir runs/m3 (7 min 36 s); (2) the selection rule of
-  ppo_m3_ppo.config.yml picks its 12.0M checkpoint, which is baselines/models/ppo_m3_ppo.zip (about 1.5 min);
-  (3) python -m baselines.distill --student baselines/models/ppo_m3_ppo.zip --iterations 30
-  --lanes-per-radius 64 --radii 0.4 0.4 0.45 0.45 --horizon 6 --fit-threads 1 --selection-radius 0.4
-  --selection-samples 400 --out runs/distill_m3 --save baselines/models/ppo_m3.zip (34 min 42 s); about 44 min in all
-shipped: >-
-  the distillation's rule: the iteration with the highest score on its 400 selection draws from the
-  0.4 ball (roa stream, seed 4,000,000, which evaluation does not draw), iteration 24 of 30 (0.875;
+shipped: 'the distillation''s rule: the iteration with the highest score on its 400 selection draws from
+  the 0.4 ball (roa stream, seed 4,000,000, which evaluation does not draw), iteration 24 of 30 (0.875;
   the PPO student scores 0.8175 there). Of the two distillation runs (try 59, radii 0.35 0.4 0.45 0.5,
-  best 0.870; try 60, these radii, best 0.875) the one with the higher selection score ships
+  best 0.870; try 60, these radii, best 0.875) the one with the higher selection score ships'

@@ -1,7 +1,7 @@
 algo: ppo
+recipe: ppo_m3_ppo
 seed: 0
 env_id: confine_env/multi_leader-v1
-recipe: null
 hyperparams:
   n_envs: 64
   n_timesteps: 16000000
@@ -35,7 +35,7 @@ hyperparams:
 eval_episodes: 64
 checkpoint_every: 400000
 init_from: null
-shipped: 'the 12.0M checkpoint (runs/m3/checkpoints/model_12000000_steps.zip). On 100 selection
-  episodes from the 0.4 ball (env seeds 5,000,000 ..) the run''s checkpoints from 10.8M steps on,
-  its final and its best model scored 0.82 to 0.88; the 12.0M checkpoint scored 0.88, the highest
-  (tied with the best model)'
+shipped: the 12.0M checkpoint (runs/m3/checkpoints/model_12000000_steps.zip). On 100 selection episodes
+  from the 0.4 ball (env seeds 5,000,000 ..) the run's checkpoints from 10.8M steps on, its final and
+  its best model scored 0.82 to 0.88; the 12.0M checkpoint scored 0.88, the highest (tied with the best
+  model)

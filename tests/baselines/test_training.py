@@ -64,7 +64,7 @@ def test_ppo_smoke_run_saves_the_trained_policy_and_its_normalisation(tmp_path):
 
 def test_resume_after_kill(tmp_path):
     run = str(tmp_path / "killed")
-    cmd = [sys.executable, "-m", "baselines.train", "--timesteps", "20000", "--n-envs", "8", "--run-dir", run,
+    cmd = [sys.executable, "-m", "baselines.train_command", "--timesteps", "20000", "--n-envs", "8", "--run-dir", run,
            "--checkpoint-every", "1024", "--eval-episodes", "2", "--no-progress", "--hyperparams",
            "n_steps=64", "batch_size=256", "n_epochs=1", "--env-kwargs", "horizon=1.0"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -74,7 +74,7 @@ def test_resume_after_kill(tmp_path):
     proc.send_signal(signal.SIGKILL)  # no chance to clean up: only the checkpoints survive
     proc.wait()
     assert not os.path.exists(os.path.join(run, "model.zip"))
-    done = subprocess.run([sys.executable, "-m", "baselines.train", "--resume", run, "--no-progress"], cwd=ROOT,
+    done = subprocess.run([sys.executable, "-m", "baselines.train_command", "--resume", run, "--no-progress"], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     model = PPO.load(os.path.join(run, "model.zip"), device="cpu")
@@ -197,7 +197,7 @@ def test_resume_skips_a_checkpoint_cut_short_by_a_kill(tmp_path):
 
 
 def test_generalist_recipe_smoke_run_is_reproducible_and_evaluates_on_other_n(tmp_path):
-    """``confine train --recipe generalist`` in miniature: the randomised set-encoded run trains,
+    """The generalist recipe in miniature: the randomised set-encoded run trains,
     saves its encoding in config.yml, a second run with the same seed saves the same weights, and
     the model plays a scenario with another N than any it was built on."""
     from agents.loading import load_policy
@@ -206,7 +206,7 @@ def test_generalist_recipe_smoke_run_is_reproducible_and_evaluates_on_other_n(tm
 
     def run(name):
         return train(RunRequest("ppo", seed=5, timesteps=768, n_envs=6, run_dir=str(tmp_path / name), eval_episodes=2,
-                                checkpoint_every=384, recipe="generalist", hyperparams={**SMALL, "n_steps": 128},
+                                checkpoint_every=384, base="ppo_generalist", hyperparams={**SMALL, "n_steps": 128},
                                 env_kwargs={"horizon": 1.0, "randomization_groups": 3}), progress=False)
 
     path = os.path.join(run("a"), "model.zip")
@@ -228,17 +228,17 @@ def test_generalist_recipe_smoke_run_is_reproducible_and_evaluates_on_other_n(tm
 
 
 def test_plain_recipe_smoke_run_has_no_open_loop_base(tmp_path):
-    """``confine train --recipe plain`` in miniature: no residual mode, so the policy's action is the
+    """The plain recipe in miniature: no residual mode, so the policy's action is the
     leader's velocity itself, and evaluation builds the env without one."""
     import yaml
 
     from agents.loading import policy_env_kwargs
 
     path = train(RunRequest("ppo", seed=0, timesteps=512, n_envs=4, run_dir=str(tmp_path / "plain"), eval_episodes=2,
-                            checkpoint_every=256, recipe="plain", hyperparams=SMALL, env_kwargs={"horizon": 1.0}),
+                            checkpoint_every=256, base="plain", hyperparams=SMALL, env_kwargs={"horizon": 1.0}),
                  progress=False)
     config = yaml.safe_load(open(os.path.join(path, "config.yml")))
-    assert config["recipe"] == "plain" and "residual" not in config["hyperparams"]["env_kwargs"]
+    assert config["base"] == "plain" and "residual" not in config["hyperparams"]["env_kwargs"]
     assert config["hyperparams"]["env_kwargs"]["terminate_on_keepout"] is False
     assert policy_env_kwargs(os.path.join(path, "model.zip")) == {}  # training-only options stay behind
 
