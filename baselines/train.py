@@ -9,10 +9,11 @@ neither training nor evaluation draws; ``selection.json`` names its step and sco
 (Ctrl-C or SIGTERM) writes a checkpoint before exiting, so no finished work is lost.
 
 ``confine train --recipe NAME --seed S`` runs a recipe as it is written (:mod:`baselines.recipe`:
-one file per model, with its stages), this module its train stages. Without ``--recipe`` a run starts from the train stage of
-the recipe ``--base`` (default ``ppo_case1``, or ``sac_case1`` for ``--algo sac``), whose values
-``--timesteps``, ``--n-envs``, ``--eval-episodes``, ``--checkpoint-every``, ``--hyperparams
-key=value`` and ``--env-kwargs key=value`` override. As in rl-zoo3, ``learning_rate`` and
+one file per model, with its stages), and this module its train stages. Without ``--recipe`` a
+run starts from the train stage of the recipe ``--base`` (default ``ppo_case1``, or
+``sac_case1`` for ``--algo sac``), whose values ``--timesteps``, ``--n-envs``,
+``--eval-episodes``, ``--checkpoint-every``, ``--hyperparams key=value`` and ``--env-kwargs
+key=value`` override. As in rl-zoo3, ``learning_rate`` and
 ``clip_range`` may be ``lin_<start>``: linear from ``start`` at the first step to 0 at the last
 (``--hyperparams learning_rate=lin_3e-4``). ``baselines/hyperparams/<algo>.yml`` holds the same
 Case 1 runs in rl-zoo3's format, keyed by env id (tested equal to the recipes).

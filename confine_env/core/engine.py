@@ -340,6 +340,9 @@ class BatchEngine:
         res = StepResult(np.empty((b, m, self.obs_size), dtype=np.float32), np.empty(b), np.empty(b, dtype=bool),
                          np.empty(b, dtype=bool), self.cost, self.reason, self.leader_distance, self.leader_cost)
         status = np.zeros(b, dtype=np.int8)
+        phi0 = np.zeros(b)  # the shaping potential at the step's start, before any follower moves
+        if self._config.reward.shaping_weight > 0.0:  # off by default
+            rewards.potentials_into(self.fol, self.target_pos, self._config.reward, phi0)
         threaded = self.robot is None and self.num_threads > 1
         if threaded:  # the same kernel, its lane blocks shared among threads (opt-in)
             status, substeps = kernels.integrate_interval(self.fol, self.leader, vel, sc.dt, self.h,
@@ -354,7 +357,7 @@ class BatchEngine:
         out = _StepArrays(res.obs, res.reward, res.cost, res.terminated, res.truncated, res.reason,
                           res.leader_distance, res.leader_cost)
         self._compiled(_advance, ("advance", integrate), integrate, status, lanes, vel, self._config, pre_pos,
-                       pre_vel, out)
+                       pre_vel, phi0, out)
         return res
 
     def __getstate__(self) -> dict:
@@ -481,9 +484,9 @@ def _nan_action_message(action: np.ndarray) -> str:
 
 
 @numba.njit(cache=True, nogil=True)
-def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel, out):
+def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel, phi0, out):  # noqa: PLR0913 (compiled: flat arguments)
     """One control step for every lane: physics, then target, outcome and observation, fused,
-    into ``out`` (:class:`_StepArrays`)."""
+    into ``out`` (:class:`_StepArrays`); ``phi0`` is the shaping potential at the step's start."""
     fol, leader, t, T = lanes.fol, lanes.leader, lanes.t, config.T
     B = fol.shape[2]
     M = leader.shape[1]
@@ -535,4 +538,7 @@ def _advance(integrate, status, lanes, vel, config, pre_pos, pre_vel, out):
             out.reason[b] = REASON_NONE
         out.terminated[b] = out.reason[b] != REASON_NONE
         out.truncated[b] = lanes.steps[b] >= config.max_steps
+        if config.reward.shaping_weight > 0.0:  # gamma Phi(s') - Phi(s), with Phi = 0 where the episode terminates
+            phi1 = 0.0 if out.terminated[b] else rewards.lane_potential(fol, lanes.target_pos, b, config.reward)
+            out.reward[b] += config.reward.shaping_gamma * phi1 - phi0[b]
     encode_agents_into(fol, leader, lanes.leader_vel, lanes.target_pos, lanes.target_vel, config.scales, out.obs)

@@ -214,6 +214,13 @@ class RewardOptions:
             1)``, averaged over the leaders, with ``a_j`` leader j's closest approach: 1 at R, 0 at
             the band's outer edge, so that a leader learns to keep clear of the keep-out instead of
             grazing it (shaping for training; the Definition's keep-out stays R) [-].
+        shaping_weight: weight ``w`` of the potential ``Phi(s) = -w mean_i min(d_i / R, escape_factor)``
+            (the followers' distance to the target) in the potential-based shaping term
+            ``shaping_gamma Phi(s') - Phi(s)`` that is added to every step's reward, with ``Phi = 0``
+            at a state where the episode terminates (Ng, Harada and Russell, 1999: the optimal
+            policies stay those of the unshaped reward); 0, the default, is no shaping [-].
+        shaping_gamma: the discount of the shaping term: the learner's discount, for which the
+            optimum is kept (0.99 is SB3's default; the shipped recipes use 0.995) [-].
         terminate_on_violation: end the episode as soon as the Definition is violated (a follower
             at R or beyond, or the leader inside R), so that the return measures confinement time.
         terminate_on_keepout: with ``terminate_on_violation``, whether the leader's keep-out
@@ -232,6 +239,8 @@ class RewardOptions:
     leash_penalty: float = 0.0
     keepout_margin: float = 0.0
     keepout_margin_penalty: float = 0.0
+    shaping_weight: float = 0.0
+    shaping_gamma: float = 0.99
     terminate_on_violation: bool = False
     terminate_on_keepout: bool = True
     terminate_on_leash: bool = False
@@ -246,6 +255,8 @@ class RewardOptions:
         check_range("leash_penalty", self.leash_penalty, 0.0, None)
         check_range("keepout_margin", self.keepout_margin, 0.0, None)
         check_range("keepout_margin_penalty", self.keepout_margin_penalty, 0.0, None)
+        check_range("shaping_weight", self.shaping_weight, 0.0, None)
+        check_range("shaping_gamma", self.shaping_gamma, 0.0, 1.0, low_open=True)
         if self.keepout_margin_penalty > 0.0 and self.keepout_margin == 0.0:
             raise ValueError("keepout_margin_penalty needs a keepout_margin > 0 (the band's width), got 0")
         for name in ("terminate_on_violation", "terminate_on_keepout", "terminate_on_leash"):

@@ -8,6 +8,13 @@ least R from it, for all t. The reward per step is
 - leash_penalty (1/M) sum_j min(max(0, e_j/R - leash_factor), 1)
 - keepout_margin_penalty (1/M) sum_j min(max(0, 1 - (a_j/R - 1) / keepout_margin), 1)``
 
+plus, with ``shaping_weight = w > 0`` (off by default), the potential-based shaping term
+``shaping_gamma Phi(s') - Phi(s)`` of Ng, Harada and Russell (1999), with the potential
+``Phi(s) = -w (1/N) sum_i min(d_i/R, escape_factor)`` at the step's start ``s`` and end ``s'``, and
+``Phi(s') = 0`` when the episode terminates at ``s'``. Over an episode the shaped discounted return is
+the unshaped one plus ``shaping_gamma^T Phi(s_T) - Phi(s_0)`` (``Phi(s_T) = 0`` if it terminated),
+so the optimal policies are the same (:func:`potential`; the engine adds the term).
+
 with ``d_i`` the follower-target and ``e_j`` the leader-target distances at the end of the step
 and ``a_j`` leader j's closest approach to the target during the step (the last two terms are
 off by default: ``leash_factor = inf``, ``keepout_margin = 0``). The cap on the outside term
@@ -26,7 +33,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-__all__ = ["RewardParams", "OutcomeArrays", "reward_params", "closest_approach", "step_outcome", "outcome"]
+__all__ = ["RewardParams", "OutcomeArrays", "reward_params", "closest_approach", "step_outcome", "outcome",
+           "potential", "lane_potential"]
 
 
 class RewardParams(NamedTuple):
@@ -44,6 +52,8 @@ class RewardParams(NamedTuple):
     terminate_on_violation: bool
     terminate_on_keepout: bool
     terminate_on_leash: bool
+    shaping_weight: float
+    shaping_gamma: float
 
 
 def reward_params(scenario) -> RewardParams:
@@ -53,7 +63,8 @@ def reward_params(scenario) -> RewardParams:
                         float(r.escape_factor), float(r.tracking_penalty), float(r.leash_factor),
                         float(r.leash_penalty), float(r.keepout_margin), float(r.keepout_margin_penalty),
                         bool(r.terminate_on_violation),
-                        bool(r.terminate_on_keepout), bool(r.terminate_on_leash))
+                        bool(r.terminate_on_keepout), bool(r.terminate_on_leash), float(r.shaping_weight),
+                        float(r.shaping_gamma))
 
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
@@ -83,6 +94,26 @@ def closest_approach(ax, ay, bx, by):
     px = ax + s * dx
     py = ay + s * dy
     return math.sqrt(px * px + py * py)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def lane_potential(fol, target, b, params):
+    """The shaping potential ``Phi = -w (1/N) sum_i min(d_i/R, escape_factor)`` of lane ``b``, from
+    ``fol (4, N, B)`` and ``target (2, B)``."""
+    N = fol.shape[1]
+    total = 0.0
+    for i in range(N):
+        dx = fol[0, i, b] - target[0, b]
+        dy = fol[1, i, b] - target[1, b]
+        total += min(math.sqrt(dx * dx + dy * dy) / params.R, params.escape_factor)
+    return -params.shaping_weight * total / N
+
+
+@_jit
+def potentials_into(fol, target, params, out):
+    """:func:`lane_potential` of every lane, into ``out (B,)``."""
+    for b in range(fol.shape[2]):
+        out[b] = lane_potential(fol, target, b, params)
 
 
 @_jit
@@ -143,6 +174,14 @@ def step_outcome(fol, rel0, leader, target, params, out):
         out.escaped[b] = far
         out.some_outside[b] = inside < N
         out.beyond_leash[b] = beyond
+
+
+def potential(followers: np.ndarray, target: np.ndarray, scenario) -> np.ndarray:
+    """The shaping potential ``Phi`` (module docstring) of states given as ``followers (..., N, 2+)``
+    (positions first) and ``target (..., 2)``, in NumPy (for tools and tests)."""
+    r = scenario.reward
+    d = np.linalg.norm(np.asarray(followers, float)[..., 0:2] - np.asarray(target, float)[..., None, :], axis=-1)
+    return -r.shaping_weight * np.minimum(d / scenario.physics.R, r.escape_factor).mean(axis=-1)
 
 
 def outcome(fol: np.ndarray, rel0: np.ndarray, leader: np.ndarray, target: np.ndarray, scenario,

@@ -31,6 +31,8 @@ copy in the docs) against the code.
 | leash_penalty | - | - | 0 | 0 | 0 |
 | keepout_margin | - | - | 0 | 0 | 0 |
 | keepout_margin_penalty | - | - | 0 | 0 | 0 |
+| shaping_weight | w | - | 0 | 0 | 0 |
+| shaping_gamma | - | - | 0.99 | 0.99 | 0.99 |
 | rtol | - | - | 1e-10 | 1e-10 | 1e-10 |
 | atol | - | length | 1e-10 | 1e-10 | 1e-10 |
 | max_substeps | - | - | 200000 | 200000 | 200000 |

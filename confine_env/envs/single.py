@@ -63,6 +63,9 @@ class ConfineEnv(EpisodeLengthSpec, RenderingMixin, gym.Env):
     - leash_penalty * min(max(0, e/R - leash_factor), 1)
     - keepout_margin_penalty * min(max(0, 1 - (a/R - 1) / keepout_margin), 1)``, with ``e`` the
     leader-target distance and ``a`` the leader's closest approach to the target in the step.
+    ``shaping_weight=w > 0`` (off by default) adds ``shaping_gamma * Phi(s') - Phi(s)`` with the
+    potential ``Phi = -w * mean_i min(d_i/R, escape_factor)`` (0 where the episode terminates):
+    potential-based shaping, which keeps the optimal policies.
     ``info["cost"]`` is 1 when the leader came closer than R to the
     target at any time during the step (exact on the step's chord), else 0: the constrained-RL
     convention. ``keepout_penalty`` defaults to 0.
