@@ -316,6 +316,23 @@ class _Run:
         return self.model.__class__.__name__ == "SAC"
 
 
+def selection_env_kwargs(env_kwargs: dict, eval_env_kwargs: dict | None = None) -> dict:
+    """The env options of model selection: training's, over the full horizon, with the keep-out
+    ending the episode, then a recipe's ``eval_env_kwargs`` (a randomised run redraws after the
+    horizon). A curriculum is training's alone: selection plays the full task, in the set encoding
+    with the curriculum's follower slots, so that the policy reads it."""
+    eval_kw = {k: v for k, v in env_kwargs.items() if k not in ("horizon", "terminate_on_keepout")}
+    if eval_kw.get("curriculum") is not None:
+        from confine_env.core.curriculum import Curriculum
+
+        slots = Curriculum.from_options(eval_kw.pop("curriculum")).max_followers
+        for key in ("randomization_groups", "redraw_every"):
+            eval_kw.pop(key, None)
+        eval_kw = {"observation_encoding": "set", "max_followers": slots, **eval_kw}
+    eval_kw.update(eval_env_kwargs or {})
+    return eval_kw
+
+
 def _build(run_dir: str, config: dict, resumed: bool) -> _Run:
     """The config's environments and model: from the last complete checkpoint when resuming."""
     hp = dict(config["hyperparams"])
@@ -338,8 +355,7 @@ def _build(run_dir: str, config: dict, resumed: bool) -> _Run:
     # model selection: held-out seeds that neither training nor `confine evaluate` draws, over the
     # full horizon (the training horizon may be shorter); a keep-out violation ends the episode as
     # the Definition says, even where training only penalises it
-    eval_kw = {k: v for k, v in env_kw.items() if k not in ("horizon", "terminate_on_keepout")}
-    eval_kw.update(eval_env_kwargs)  # a recipe's changes for selection (randomised: redraw after the horizon)
+    eval_kw = selection_env_kwargs(env_kw, eval_env_kwargs)
     eval_episodes = config["eval_episodes"]
     eval_env = make_vec_env(eval_kw, min(n, eval_episodes), SELECTION_SEED + seed, normalize, stats, training=False)
     if last is not None:

@@ -161,9 +161,9 @@ class Attempt:
 
 
 def _start(argv: list[str], env: dict) -> subprocess.Popen:
-    # a session of its own, so that the kill takes the command's worker processes with it
+    # a process group of its own, so that the kill takes the command's worker processes with it
     return subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            preexec_fn=os.setpgrp)
 
 
 def inject(command: str, out: str, kills: int, rng: np.random.Generator) -> dict:

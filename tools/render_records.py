@@ -170,8 +170,26 @@ def render_leaderboard(record: dict, view: str | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
-RENDERERS = {"leaderboard": render_leaderboard, "accuracy": render_accuracy, "seeds_": render_multi_seed,
-             "work_precision": render_work_precision, "bench": render_bench, "evaluate": render_evaluate}
+def render_fault_injection(record: dict, view: str | None = None) -> str:
+    """One row per command: its kills and starts, and what the comparisons found."""
+    if view is not None:
+        raise ValueError(f"record fault_injection has one view, the full table, not {view!r}")
+    lines = ["| command | uninterrupted (s) | kills | starts | attempts | outputs equal to the uninterrupted "
+             "run's | finished work lost or altered | failed starts |", "|---|---|---|---|---|---|---|---|"]
+    for name, r in record["commands"].items():
+        attempts = r["attempts"]
+        equal = ", ".join("yes" if not a["differences"] else f"no ({len(a['differences'])} differ)" for a in attempts)
+        lost = sum(len(a["lost_or_altered"]) for a in attempts)
+        failed = sum(len(a["failed_starts"]) for a in attempts)
+        lines.append(f"| {name} | {r['uninterrupted_wall_s']:.1f} | {r['kills']} | "
+                     f"{sum(a['starts'] for a in attempts)} | {len(attempts)} | {equal} | {lost} | {failed} |")
+    verdict = "no problem" if not record["problems"] else f"{len(record['problems'])} problems"
+    return "\n".join(lines + ["", f"{verdict.capitalize()} found. " + _recorded_by(record)]) + "\n"
+
+
+RENDERERS = {"leaderboard": render_leaderboard, "fault_injection": render_fault_injection,
+             "accuracy": render_accuracy, "seeds_": render_multi_seed, "work_precision": render_work_precision,
+             "bench": render_bench, "evaluate": render_evaluate}
 
 
 def render(name: str, view: str | None = None) -> str:

@@ -236,17 +236,31 @@ class RandomizedSB3VecEnv(ConcatSB3VecEnv):
     ranges allow). ``seed(s)`` makes the whole sequence of scenarios and episodes reproducible.
     Other keywords are scenario options applied before the draw (``residual``, ``horizon``,
     ``tracking_penalty``, ...); those the draw sets are refused.
+
+    With ``curriculum=`` (a :class:`~confine_env.core.curriculum.Curriculum` or a dict of its
+    fields) instead of ``randomization=``, the groups draw from the curriculum's current level, and
+    at a redraw the next level begins once the current one is passed
+    (:class:`~confine_env.core.curriculum.CurriculumProgress`, in ``self.progress``).
     """
 
     def __init__(self, num_envs: int = 16, groups: int = 8, redraw_every: int = 1500, randomization=None,
                  scenario="case1", max_followers: int | None = None, observation_encoding: str = "set",
-                 **overrides: Any):
+                 curriculum=None, **overrides: Any):
+        from confine_env.core.curriculum import Curriculum, CurriculumProgress
         from confine_env.core.params import check_range
         from confine_env.core.randomization import Randomization, randomized_slots
 
         check_range("groups", groups, 1, num_envs, integer=True)
         check_range("redraw_every", redraw_every, 1, None, integer=True)
-        self.randomization = Randomization.from_options(randomization if randomization is not None else True)
+        self.progress = None
+        if curriculum is not None:
+            if randomization not in (None, False):
+                raise ValueError("give randomization= or curriculum= (whose levels are randomisations), not both")
+            self.progress = CurriculumProgress(Curriculum.from_options(curriculum))
+            self.randomization = self.progress.randomization
+            max_followers = max_followers or self.progress.curriculum.max_followers
+        else:
+            self.randomization = Randomization.from_options(randomization if randomization is not None else True)
         self.max_followers = randomized_slots(self.randomization, overrides, observation_encoding, max_followers)
         self.base = make_scenario(scenario, caller="RandomizedSB3VecEnv.__init__", **overrides)
         self.redraw_every = int(redraw_every)
@@ -278,7 +292,13 @@ class RandomizedSB3VecEnv(ConcatSB3VecEnv):
     def step_wait(self):
         obs, rewards, dones, infos = super().step_wait()
         self._steps += 1
+        if self.progress is not None:  # each ended episode once (its first leader's row)
+            rows = np.flatnonzero(dones)
+            rows = rows[rows % self.base.leader.count == 0]
+            self.progress.record(len(rows), sum(bool(infos[row].get("confined")) for row in rows))
         if self._steps % self.redraw_every == 0:  # new scenarios: every running episode ends here
+            if self.progress is not None and self.progress.advance():
+                self.randomization = self.progress.randomization
             for row in np.flatnonzero(~dones):
                 infos[row] = {"terminal_observation": obs[row], "TimeLimit.truncated": True}
             dones = np.ones_like(dones)
@@ -301,8 +321,11 @@ def make_sb3_vec_env(num_envs: int = 1, n_followers: int | list[int] | None = No
     ``randomization=`` (``True`` or a dict of
     :class:`~confine_env.core.randomization.Randomization` fields), a :class:`RandomizedSB3VecEnv`
     (``randomization_groups``, at most ``num_envs``, and ``redraw_every`` are its ``groups`` and
-    ``redraw_every``)."""
-    if kwargs.get("randomization") not in (None, False):
+    ``redraw_every``); likewise with ``curriculum=``
+    (:class:`~confine_env.core.curriculum.Curriculum`)."""
+    if kwargs.get("curriculum") is None:
+        kwargs.pop("curriculum", None)
+    if kwargs.get("randomization") not in (None, False) or "curriculum" in kwargs:
         if n_followers is not None:
             raise ValueError("with randomization= the follower count is drawn: set randomization={'n_followers': "
                              "[low, high]} instead of n_followers")
