@@ -13,7 +13,8 @@ __all__ = ["SB3Policy", "load_sb3_policy", "model_env_kwargs", "play_options"]
 _TRAINING_ONLY = ("horizon", "init_radius", "keepout_penalty", "outside_penalty", "tracking_penalty",
                   "leash_factor", "leash_penalty", "keepout_margin", "keepout_margin_penalty",
                   "terminate_on_violation", "terminate_on_keepout",
-                  "terminate_on_leash", "randomization", "randomization_groups", "redraw_every")
+                  "terminate_on_leash", "randomization", "randomization_groups", "redraw_every", "curriculum",
+                  "shaping_weight", "shaping_gamma")
 # options of the observation, not of the scenario: the policy carries them (``observation_options``)
 OBSERVATION_KEYS = ("observation_encoding", "max_followers")
 

@@ -42,14 +42,14 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-TINY_DISTILL = ["--workers", "1", "--fit-threads", "1", "--lanes-per-radius", "4", "--radii", "0.3", "0.5",
-                "--horizon", "2.0", "--epochs", "2", "--window", "0", "--selection-samples", "8",
+TINY_DISTILL = ["--workers", "1", "--fit-threads", "1", "--lanes-per-radius", "8", "--radii", "0.3", "0.5",
+                "--horizon", "3.0", "--epochs", "2", "--window", "0", "--selection-samples", "16",
                 "--planner", "candidates=4", "--planner", "horizon=0.4"]
 
 
 def _train(folder: str) -> list[str]:
-    return [sys.executable, "-m", "baselines.train_command", "--timesteps", "16384", "--n-envs", "8",
-            "--run-dir", folder, "--checkpoint-every", "1024", "--eval-episodes", "2", "--no-progress", "--hyperparams",
+    return [sys.executable, "-m", "baselines.train_command", "--timesteps", "65536", "--n-envs", "8",
+            "--run-dir", folder, "--checkpoint-every", "4096", "--eval-episodes", "2", "--no-progress", "--hyperparams",
             "n_steps=64", "batch_size=256", "n_epochs=1", "--env-kwargs", "horizon=1.0"]
 
 
@@ -59,13 +59,13 @@ def _distill(folder: str) -> list[str]:
 
 
 def _suite(folder: str) -> list[str]:
-    return [sys.executable, "-m", "baselines.evaluate", "ppo_case1", "--suite", "generalization", "--variant", "N1",
-            "--variant", "k_x2", "--episodes", "12", "--out", folder]
+    return [sys.executable, "-m", "baselines.evaluate", "baselines/models/ppo_case1.zip", "--suite", "generalization",
+            "--variant", "N1", "--variant", "k_x2", "--episodes", "40", "--out", folder]
 
 
 def _roa(folder: str) -> list[str]:
     return [sys.executable, "-m", "baselines.cli", "roa", "--policy", "plan:open_loop", "--planner",
-            "candidates=4", "--planner", "horizon=0.4", "--radius", "0.2", "--radius", "0.4", "--samples", "6",
+            "candidates=4", "--planner", "horizon=0.4", "--radius", "0.2", "--radius", "0.4", "--samples", "16",
             "--json", "--no-progress"]
 
 
@@ -256,7 +256,9 @@ def main(argv: list[str] | None = None) -> int:
         problems += verdict(command, reports[command], args.kills)
         r = reports[command]
         final = [a["differences"] == [] for a in r["attempts"]]
-        print(f"{command}: {r['kills']} kills over {len(r['attempts'])} attempt(s), "
+        after_work = sum(n > 0 for a in r["attempts"] for n in a["complete_at_kill"])
+        print(f"{command}: {r['kills']} kills ({after_work} with finished work on disk) over "
+              f"{len(r['attempts'])} attempt(s), "
               f"{sum(a['starts'] for a in r['attempts'])} starts, uninterrupted {r['uninterrupted_wall_s']} s; "
               f"outputs equal to the uninterrupted run's: {final}", flush=True)
     if args.record:

@@ -174,14 +174,16 @@ def render_fault_injection(record: dict, view: str | None = None) -> str:
     """One row per command: its kills and starts, and what the comparisons found."""
     if view is not None:
         raise ValueError(f"record fault_injection has one view, the full table, not {view!r}")
-    lines = ["| command | uninterrupted (s) | kills | starts | attempts | outputs equal to the uninterrupted "
-             "run's | finished work lost or altered | failed starts |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| command | uninterrupted (s) | kills | of them with finished work on disk | starts | attempts | "
+             "outputs equal to the uninterrupted run's | finished work lost or altered | failed starts |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name, r in record["commands"].items():
         attempts = r["attempts"]
         equal = ", ".join("yes" if not a["differences"] else f"no ({len(a['differences'])} differ)" for a in attempts)
         lost = sum(len(a["lost_or_altered"]) for a in attempts)
         failed = sum(len(a["failed_starts"]) for a in attempts)
-        lines.append(f"| {name} | {r['uninterrupted_wall_s']:.1f} | {r['kills']} | "
+        after_work = sum(n > 0 for a in attempts for n in a["complete_at_kill"])
+        lines.append(f"| {name} | {r['uninterrupted_wall_s']:.1f} | {r['kills']} | {after_work} | "
                      f"{sum(a['starts'] for a in attempts)} | {len(attempts)} | {equal} | {lost} | {failed} |")
     verdict = "no problem" if not record["problems"] else f"{len(record['problems'])} problems"
     return "\n".join(lines + ["", f"{verdict.capitalize()} found. " + _recorded_by(record)]) + "\n"
