@@ -213,10 +213,13 @@ def train(request: RunRequest | None = None, resume: str | None = None, progress
     import torch
 
     torch.set_num_threads(1)  # about 20x faster than the default for small MLPs on 2 cores
-    run_dir, config = _resumed(resume) if resume else _new_run(request or RunRequest())
+    if resume:
+        run_dir, config, resumed = *_resumed(resume), True
+    else:
+        run_dir, config, resumed = _new_run(request or RunRequest())
     with open(os.path.join(run_dir, "command.txt"), "a") as f:
         f.write((command or shlex.join(sys.argv)) + "\n")
-    run = _build(run_dir, config, resumed=resume is not None)
+    run = _build(run_dir, config, resumed=resumed)
     if run.done >= run.total:
         print(f"{run_dir}: already trained for {run.done} >= {run.total} steps")
         return run_dir
@@ -228,8 +231,9 @@ def train(request: RunRequest | None = None, resume: str | None = None, progress
     return run_dir
 
 
-def _new_run(request: RunRequest) -> tuple[str, dict]:
-    """The run folder and ``config.yml`` of a new ad-hoc run (written)."""
+def _new_run(request: RunRequest) -> tuple[str, dict, bool]:
+    """The run folder and ``config.yml`` of an ad-hoc run (written), and whether the folder already
+    held this run (the same command again: it resumes from its last checkpoint)."""
     from baselines.recipe_schema import load_recipe
 
     if request.algo not in ALGOS:
@@ -250,7 +254,8 @@ def _new_run(request: RunRequest) -> tuple[str, dict]:
         if getattr(request, key) is not None:
             config[key] = getattr(request, key)
     run_dir = request.run_dir or os.path.join("runs", f"{request.algo}_{base_name}_s{request.seed}")
-    return start_run(run_dir, config), _resumed(run_dir)[1]
+    existed = os.path.exists(os.path.join(run_dir, "config.yml"))
+    return start_run(run_dir, config), _resumed(run_dir)[1], existed
 
 
 RUN_KEYS = ("algo", "seed", "hyperparams", "eval_episodes", "checkpoint_every", "init_from")  # what decides a run
@@ -401,7 +406,30 @@ def _callbacks(run: _Run):
                               callback_on_new_best=_selection_recorder(run.run_dir))
     if run.resumed_from is not None:  # a resumed run keeps the best so far unless a later model beats it
         evaluation.best_mean_reward = selection_record(run.run_dir).get("mean_reward", -float("inf"))
-    return CallbackList([checkpoint, evaluation])
+    return CallbackList([checkpoint, evaluation, *_curriculum_logger(run.model.get_env())])
+
+
+def _curriculum_logger(venv) -> list:
+    """With a curriculum, a callback that logs its level (``curriculum/level``) and the level's
+    counts at every rollout's end, to TensorBoard; none otherwise."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    while hasattr(venv, "venv"):  # below VecMonitor and VecNormalize
+        venv = venv.venv
+    progress = getattr(venv, "progress", None)
+    if progress is None:
+        return []
+
+    class CurriculumLevel(BaseCallback):
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_end(self) -> None:
+            self.logger.record("curriculum/level", progress.level)
+            self.logger.record("curriculum/episodes", progress.episodes)
+            self.logger.record("curriculum/confined_fraction", progress.confined / max(1, progress.episodes))
+
+    return [CurriculumLevel()]
 
 
 def _save_checkpoint(run: _Run, tag: str | None) -> None:

@@ -271,3 +271,35 @@ def test_key_values_read_exponent_floats_as_numbers():
                       "policy": "EgocentricPolicy", "learning_rate": "lin_3e-4", "leash_factor": float("inf"),
                       "ent_coef": "nan", "name": "Infinity"}  # only exponent forms and inf become numbers
     assert isinstance(parsed["keepout_filter"], float)
+
+
+def test_a_curriculum_run_logs_its_level_and_selects_on_the_full_task(tmp_path):
+    """The ``ppo_scratch`` base with a two-level curriculum that any episode passes: TensorBoard
+    gets ``curriculum/level`` at every rollout's end, and it moves at the first redraw."""
+    from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+
+    still = {"target_speed": [0.0, 0.0], "n_followers": [3, 3], "A_scale": [1.0, 1.0], "k_scale": [1.0, 1.0],
+             "alpha": [10.0, 10.0], "init_radius": [0.02, 0.02]}
+    curriculum = {"levels": [still, {**still, "target_speed": [1.0, 1.0]}], "threshold": 0.0, "min_episodes": 1}
+    run = train(RunRequest(base="ppo_scratch", timesteps=1024, n_envs=8, run_dir=str(tmp_path / "c"),
+                           env_kwargs={"curriculum": curriculum, "horizon": 0.2, "redraw_every": 100},
+                           hyperparams={"n_steps": 64, "batch_size": 256, "n_epochs": 1}, eval_episodes=2,
+                           checkpoint_every=512), progress=False)
+    from tensorboard.util.tensor_util import make_ndarray
+
+    levels = [float(make_ndarray(v.tensor)) if v.HasField("tensor") else v.simple_value
+              for path in glob.glob(os.path.join(run, "tb", "**", "events.out.tfevents.*"), recursive=True)
+              for event in EventFileLoader(path).Load() for v in event.summary.value if v.tag == "curriculum/level"]
+    assert levels == [0.0, 1.0]  # the first rollout (64 steps) before the first redraw, the second after it
+
+
+def test_the_same_ad_hoc_command_again_resumes_and_does_not_train_anew(tmp_path, capsys):
+    request = RunRequest(timesteps=1024, n_envs=8, run_dir=str(tmp_path / "again"), env_kwargs={"horizon": 0.2},
+                         hyperparams={"n_steps": 64, "batch_size": 256, "n_epochs": 1}, eval_episodes=2,
+                         checkpoint_every=512)
+    run = train(request, progress=False)
+    stamp = os.path.getmtime(os.path.join(run, "model.zip"))
+    capsys.readouterr()
+    train(request, progress=False)  # finished: found, not trained again
+    assert "already trained" in capsys.readouterr().out
+    assert os.path.getmtime(os.path.join(run, "model.zip")) == stamp
