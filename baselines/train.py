@@ -221,6 +221,8 @@ def train(request: RunRequest | None = None, resume: str | None = None, progress
         f.write((command or shlex.join(sys.argv)) + "\n")
     run = _build(run_dir, config, resumed=resumed)
     if run.done >= run.total:
+        if not os.path.exists(os.path.join(run_dir, "model.zip")):  # killed after the last checkpoint, before it
+            _save_final(run)
         print(f"{run_dir}: already trained for {run.done} >= {run.total} steps")
         return run_dir
     _learn(run, _callbacks(run), progress)
@@ -462,12 +464,18 @@ def _learn(run: _Run, callbacks, progress: bool) -> None:
         raise
     finally:
         signal.signal(signal.SIGTERM, previous)
+    _save_final(run)
+    _save_checkpoint(run, "finished")
+
+
+def _save_final(run: _Run) -> None:
+    """The final ``model.zip`` (+ ``vecnormalize.pkl``), each written whole."""
+    model = run.model
     if model.get_vec_normalize_env() is not None:
         with written_atomically(os.path.join(run.run_dir, "vecnormalize.pkl")) as tmp:
             model.get_vec_normalize_env().save(tmp)
     with written_atomically(os.path.join(run.run_dir, "model.zip")) as tmp:
         model.save(tmp)
-    _save_checkpoint(run, "finished")
 
 
 def selection_record(run_dir: str) -> dict[str, Any]:

@@ -303,3 +303,15 @@ def test_the_same_ad_hoc_command_again_resumes_and_does_not_train_anew(tmp_path,
     train(request, progress=False)  # finished: found, not trained again
     assert "already trained" in capsys.readouterr().out
     assert os.path.getmtime(os.path.join(run, "model.zip")) == stamp
+
+
+def test_a_run_killed_between_its_last_checkpoint_and_its_final_model_gets_the_model_on_resume(tmp_path):
+    request = RunRequest(timesteps=1024, n_envs=8, run_dir=str(tmp_path / "late"), env_kwargs={"horizon": 0.2},
+                         hyperparams={"n_steps": 64, "batch_size": 256, "n_epochs": 1}, eval_episodes=2,
+                         checkpoint_every=512)
+    run = train(request, progress=False)
+    os.remove(os.path.join(run, "model.zip"))  # as if the kill came just before it was written
+    train(request, progress=False)
+    from baselines.recipe import same_weights
+
+    assert same_weights(os.path.join(run, "model.zip"), os.path.join(run, "checkpoints", "model_1024_steps.zip")) == []
