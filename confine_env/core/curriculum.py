@@ -4,10 +4,11 @@ A :class:`Curriculum` is an ordered list of levels, each a
 :class:`~confine_env.core.randomization.Randomization` (the ranges the scenarios of that level are
 drawn from: a slow target first, for instance, then Case 1's speed). Training starts at level 0.
 :class:`CurriculumProgress` counts the training episodes that end while a level is played. When at
-least ``min_episodes`` have ended and the fraction of them that ended confined (the Definition
-held to the episode's end) reaches ``threshold``, the next level begins at the next redraw of the
-scenarios. The last level is kept once it is reached. Episodes cut short by a redraw count for
-nothing: they neither succeeded nor failed.
+least ``min_episodes`` have ended and the fraction of the last ``min_episodes`` of them that ended
+confined (the Definition held to the episode's end) reaches ``threshold``, the next level begins
+at the next redraw of the scenarios. The window is the learner's recent success: early failures at
+a level do not hold back a learner that has since learnt it. The last level is kept once it is
+reached. Episodes cut short by a redraw count for nothing: they neither succeeded nor failed.
 
 :class:`~confine_env.wrappers.sb3.RandomizedSB3VecEnv` takes ``curriculum=`` and plays it in the
 batched engine (its groups of lanes draw from the current level); ``confine train`` takes it as an
@@ -16,6 +17,7 @@ env option. Model selection and evaluation use the scenario they are given, neve
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 from confine_env.core.params import check_range
@@ -30,8 +32,10 @@ class Curriculum:
 
     Attributes:
         levels: the levels, easiest first, each a :class:`Randomization` (or a dict of its fields) [-].
-        threshold: the fraction of a level's ended episodes that must end confined to advance [-].
-        min_episodes: the ended episodes a level needs before the fraction is read [-].
+        threshold: the fraction of a level's last ``min_episodes`` ended episodes that must have
+            ended confined to advance [-].
+        min_episodes: the ended episodes a level needs before the fraction is read, and the
+            window it is read over [-].
     """
 
     levels: tuple[Randomization, ...]
@@ -73,6 +77,10 @@ class CurriculumProgress:
     episodes: int = 0
     confined: int = 0
     history: list[tuple[int, int, int]] = field(default_factory=list)  # (level, episodes, confined) of each level left
+    recent: deque = field(init=False)  # the last min_episodes outcomes at this level
+
+    def __post_init__(self) -> None:
+        self.recent = deque(maxlen=self.curriculum.min_episodes)
 
     @property
     def randomization(self) -> Randomization:
@@ -82,13 +90,15 @@ class CurriculumProgress:
         """``ended`` episodes ended at the current level, ``confined`` of them confined."""
         self.episodes += int(ended)
         self.confined += int(confined)
+        self.recent.extend([True] * int(confined) + [False] * (int(ended) - int(confined)))
 
     def advance(self) -> bool:
         """Move to the next level if the current one is passed (at a redraw); whether it moved."""
         c = self.curriculum
-        passed = self.episodes >= c.min_episodes and self.confined >= c.threshold * self.episodes
+        passed = len(self.recent) == c.min_episodes and sum(self.recent) >= c.threshold * c.min_episodes
         if not passed or self.level == len(c.levels) - 1:
             return False
         self.history.append((self.level, self.episodes, self.confined))
         self.level, self.episodes, self.confined = self.level + 1, 0, 0
+        self.recent.clear()
         return True

@@ -28,6 +28,14 @@ def test_a_level_advances_on_enough_confined_episodes_and_the_last_one_stays():
     assert not progress.advance() and progress.level == 1  # the last level stays
 
 
+def test_the_rule_reads_the_recent_episodes_not_the_levels_history():
+    progress = CurriculumProgress(Curriculum(levels=(STILL, MOVING), threshold=0.8, min_episodes=10))
+    progress.record(100, 0)  # a long failing start at the level
+    assert not progress.advance()
+    progress.record(9, 9)  # 9 of the last 10 confined, 9 of 109 in all
+    assert progress.advance() and progress.level == 1 and progress.history == [(0, 109, 9)]
+
+
 @pytest.mark.parametrize(("options", "name"), [({"levels": []}, "levels"), ({"levels": [STILL], "threshold": 1.5},
                                                                                  "threshold"),
                                                 ({"levels": [STILL], "min_episodes": 0}, "min_episodes"),
