@@ -189,7 +189,28 @@ def render_fault_injection(record: dict, view: str | None = None) -> str:
     return "\n".join(lines + ["", f"{verdict.capitalize()} found. " + _recorded_by(record)]) + "\n"
 
 
-RENDERERS = {"leaderboard": render_leaderboard, "fault_injection": render_fault_injection,
+def render_soak(record: dict, view: str | None = None) -> str:
+    """One row per configuration and adversarial leader, then the totals and the wall time."""
+    if view is not None:
+        raise ValueError(f"record soak has one view, the full table, not {view!r}")
+    lines = ["| leaders | followers | alpha | keep-out filter | adversary | lane-steps | episodes | integration "
+             "failures | non-finite | outside the space | max substeps | RSS (MB) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in record["runs"]:
+        c = r["config"]
+        lines.append(f"| {c['n_leaders']} | {c['n_followers']} | {c['alpha']:g} | "
+                     f"{'off' if c['keepout_filter'] is None else c['keepout_filter']} | {r['leader']} | "
+                     f"{r['lane_steps']:,} | {r['episodes']:,} | {r['integration_failed']} | {r['non_finite']} | "
+                     f"{r['outside_space']} | {r['max_substeps']:,} | {min(r['rss_mb'])}-{max(r['rss_mb'])} |")
+    t = record["total"]
+    lines += ["", f"In all: {t['lane_steps']:,} lane-steps, {t['episodes']:,} episodes, {t['integration_failed']} "
+              f"integration failures, {t['non_finite']} non-finite values, {t['outside_space']} observations "
+              f"outside the space, in {record['wall_s'] / 60:.1f} min on {record['workers']} workers. "
+              + _recorded_by(record)]
+    return "\n".join(lines) + "\n"
+
+
+RENDERERS = {"leaderboard": render_leaderboard, "fault_injection": render_fault_injection, "soak": render_soak,
              "accuracy": render_accuracy, "seeds_": render_multi_seed, "work_precision": render_work_precision,
              "bench": render_bench, "evaluate": render_evaluate}
 
