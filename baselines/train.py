@@ -6,7 +6,9 @@ to trace and continue a result: ``config.yml`` (hyperparameters and arguments), 
 the model selection's pick in ``best/`` (``best_model.zip``, the best checkpoint on episodes that
 neither training nor evaluation draws; ``selection.json`` names its step and score), and the final
 ``model.zip`` (+ ``vecnormalize.pkl``). ``--resume RUN_DIR`` continues from the last checkpoint; an interrupt
-(Ctrl-C or SIGTERM) writes a checkpoint before exiting, so no finished work is lost.
+(Ctrl-C or SIGTERM) writes a checkpoint before exiting, so no finished work is lost. A PPO
+checkpoint carries the run's training state (:mod:`baselines.training_state`), so a resumed run
+ends with the model an uninterrupted run would have.
 
 ``confine train --recipe NAME --seed S`` runs a recipe as it is written (:mod:`baselines.recipe`:
 one file per model, with its stages), and this module its train stages. Without ``--recipe`` a
@@ -313,6 +315,8 @@ class _Run:
     resumed_from: tuple[str, int] | None
     eval_episodes: int
     checkpoint_every: int
+    # PPO: (steps, (model zip, training state)) at the start of the rollout in progress, for an interrupt
+    snapshot: tuple[int, tuple[bytes, dict]] | None = None
 
     @property
     def checkpoints(self) -> str:
@@ -357,6 +361,9 @@ def _build(run_dir: str, config: dict, resumed: bool) -> _Run:
     seed = config["seed"]
     ckpt_dir = os.path.join(run_dir, "checkpoints")
     last = _last_checkpoint(run_dir) if resumed else None
+    state_path = None if last is None else os.path.join(ckpt_dir, f"model_state_{last[1]}_steps.pkl")
+    if state_path is not None and os.path.exists(state_path):
+        return _exact_resume(run_dir, config, cls, last, state_path, n, total)
     stats = None if last is None else os.path.join(ckpt_dir, f"model_vecnormalize_{last[1]}_steps.pkl")
     venv = make_vec_env(env_kw, n, seed, normalize, stats)
     # model selection: held-out seeds that neither training nor `confine evaluate` draws, over the
@@ -366,6 +373,8 @@ def _build(run_dir: str, config: dict, resumed: bool) -> _Run:
     eval_episodes = config["eval_episodes"]
     eval_env = make_vec_env(eval_kw, min(n, eval_episodes), SELECTION_SEED + seed, normalize, stats, training=False)
     if last is not None:
+        print(f"{last[0]} has no training state beside it (an older checkpoint, or SAC): the run goes on "
+              "from its model with its environments reset, so it will not equal an uninterrupted run")
         # checkpoints from before the float64 action space resume in today's (the same values)
         model = cls.load(last[0], env=venv, device="cpu", custom_objects={"action_space": venv.action_space})
         buffer = os.path.join(ckpt_dir, f"model_replay_buffer_{last[1]}_steps.pkl")
@@ -385,11 +394,30 @@ def _build(run_dir: str, config: dict, resumed: bool) -> _Run:
                 config["checkpoint_every"])
 
 
+def _exact_resume(run_dir: str, config: dict, cls, last: tuple[str, int], state_path: str, n: int,
+                  total: int) -> _Run:
+    """A run continued from a checkpoint with its training state (:mod:`baselines.training_state`):
+    the environments, generators and step counts of the rollout's start, so that it goes on as
+    the uninterrupted run did."""
+    from baselines.training_state import read_state, restore_envs, restore_generators
+
+    state = read_state(state_path)
+    venv, eval_env = restore_envs(state)
+    # no env at load (SB3 would seed it and reset the last observation), then this one as it was
+    model = cls.load(last[0], env=None, device="cpu", custom_objects={"action_space": venv.action_space})
+    model.set_env(venv, force_reset=False)
+    restore_generators(state)  # after the load, which seeds them
+    return _Run(run_dir, model, eval_env, n, total, state["num_timesteps"], last, config["eval_episodes"],
+                config["checkpoint_every"])
+
+
 def _callbacks(run: _Run):
-    """Checkpoints (model, VecNormalize statistics, SAC's replay buffer) and model selection,
-    both every ``checkpoint_every`` environment steps, every file written atomically
-    (:mod:`baselines.atomic`)."""
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    """Checkpoints (model, VecNormalize statistics, PPO's training state or SAC's replay buffer)
+    and model selection, both every ``checkpoint_every`` environment steps, every file written
+    atomically (:mod:`baselines.atomic`)."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+
+    from baselines.training_state import capture, model_bytes, supports_exact_resume
 
     class AtomicCheckpoint(CheckpointCallback):
         """CheckpointCallback's files and names, each written whole: the model last, so that a
@@ -400,14 +428,39 @@ def _callbacks(run: _Run):
                 _save_checkpoint(run, None)
             return True
 
+    class RolloutCheckpoint(BaseCallback):
+        """PPO's checkpoints, taken at the start of a rollout with the training state: one for each
+        step of CheckpointCallback's grid (every ``save_freq`` calls) that the rollout will pass,
+        under that step's name. Its weights are those CheckpointCallback would save at that step,
+        since they change only between rollouts. The same snapshot is kept for an interrupt."""
+
+        def __init__(self, every: int):
+            super().__init__()
+            self.every = every
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_start(self) -> None:
+            start = self.model.num_timesteps
+            snapshot = (model_bytes(self.model), capture(self.model, run.eval_env))
+            run.snapshot = (start, snapshot)
+            end = start + self.model.n_steps * self.model.n_envs
+            for steps in range((start // self.every + 1) * self.every, end + 1, self.every):
+                _save_checkpoint(run, None, steps=steps, snapshot=snapshot)
+
     save_freq = max(1, run.checkpoint_every // run.n_envs)
-    checkpoint = AtomicCheckpoint(save_freq, run.checkpoints, name_prefix="model")
+    if supports_exact_resume(run.model):
+        checkpoint = RolloutCheckpoint(save_freq * run.model.n_envs)
+    else:
+        checkpoint = AtomicCheckpoint(save_freq, run.checkpoints, name_prefix="model")
     # the best model is saved by the selection recorder (atomically, before its record), not by EvalCallback
     evaluation = EvalCallback(run.eval_env, n_eval_episodes=run.eval_episodes, eval_freq=save_freq,
                               best_model_save_path=None, deterministic=True, verbose=0,
                               callback_on_new_best=_selection_recorder(run.run_dir))
     if run.resumed_from is not None:  # a resumed run keeps the best so far unless a later model beats it
         evaluation.best_mean_reward = selection_record(run.run_dir).get("mean_reward", -float("inf"))
+        evaluation.n_calls = run.done // run.model.n_envs  # so that it evaluates at the same steps
     return CallbackList([checkpoint, evaluation, *_curriculum_logger(run.model.get_env())])
 
 
@@ -434,21 +487,53 @@ def _curriculum_logger(venv) -> list:
     return [CurriculumLevel()]
 
 
-def _save_checkpoint(run: _Run, tag: str | None) -> None:
-    """A checkpoint now, under CheckpointCallback's names, each file written whole and the model
-    last (``--resume`` looks for the model); ``tag`` says why on stdout."""
+def _save_checkpoint(run: _Run, tag: str | None, steps: int | None = None,
+                     snapshot: tuple[bytes, dict] | None = None) -> None:
+    """A checkpoint under CheckpointCallback's names (``model_<steps>_steps.zip``, by default at the
+    model's step count), each file written whole and the model last (``--resume`` looks for the
+    model): the model as it is now, or a ``snapshot`` (its zip and training state) taken at the
+    start of a rollout. PPO's carries its training state (:mod:`baselines.training_state`), SAC's
+    its replay buffer. ``tag`` says why on stdout."""
+    from baselines.training_state import capture, model_bytes, supports_exact_resume, write_state
+
     model, ckpt_dir = run.model, run.checkpoints
-    steps = model.num_timesteps
-    if model.get_vec_normalize_env() is not None:
+    steps = model.num_timesteps if steps is None else steps
+    if snapshot is None and supports_exact_resume(model):
+        snapshot = (model_bytes(model), capture(model, run.eval_env))
+    normalize = model.get_vec_normalize_env()
+    if normalize is not None:
         with written_atomically(os.path.join(ckpt_dir, f"model_vecnormalize_{steps}_steps.pkl")) as tmp:
-            model.get_vec_normalize_env().save(tmp)
+            if snapshot is None:
+                normalize.save(tmp)
+            else:  # the statistics of the snapshot's moment (VecNormalize.save pickles the same way)
+                with open(tmp, "wb") as f:
+                    f.write(next(layer["state"] for layer in snapshot[1]["env"] if layer["kind"] == "normalize"))
     if run.has_replay_buffer:
         with written_atomically(os.path.join(ckpt_dir, f"model_replay_buffer_{steps}_steps.pkl")) as tmp:
             model.save_replay_buffer(tmp)
+    if snapshot is not None:
+        write_state(os.path.join(ckpt_dir, f"model_state_{steps}_steps.pkl"), snapshot[1])
     with written_atomically(os.path.join(ckpt_dir, f"model_{steps}_steps.zip")) as tmp:
-        model.save(tmp)
+        if snapshot is None:
+            model.save(tmp)
+        else:
+            with open(tmp, "wb") as f:
+                f.write(snapshot[0])
     if tag is not None:
         print(f"\n{tag}: checkpoint at {steps} steps in {ckpt_dir}; continue with --resume {run.run_dir}")
+
+
+def _save_interrupted(run: _Run) -> None:
+    """On an interrupt: PPO's snapshot of the rollout in progress (its start), so that the resumed
+    run is exact, unless a checkpoint of that name exists; SAC's model as it is."""
+    if run.snapshot is None:
+        _save_checkpoint(run, "interrupted")
+        return
+    steps, snapshot = run.snapshot
+    if os.path.exists(os.path.join(run.checkpoints, f"model_{steps}_steps.zip")):
+        print(f"\ninterrupted: continue with --resume {run.run_dir} (from its last checkpoint)")
+        return
+    _save_checkpoint(run, "interrupted", steps=steps, snapshot=snapshot)
 
 
 def _learn(run: _Run, callbacks, progress: bool) -> None:
@@ -460,12 +545,13 @@ def _learn(run: _Run, callbacks, progress: bool) -> None:
         model.learn(total_timesteps=run.total - run.done, callback=callbacks,
                     reset_num_timesteps=run.resumed_from is None, progress_bar=progress, tb_log_name="run")
     except KeyboardInterrupt:
-        _save_checkpoint(run, "interrupted")
+        _save_interrupted(run)
         raise
     finally:
         signal.signal(signal.SIGTERM, previous)
     _save_final(run)
     _save_checkpoint(run, "finished")
+
 
 
 def _save_final(run: _Run) -> None:

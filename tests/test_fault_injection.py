@@ -37,14 +37,14 @@ def test_the_verdict_fails_differences_lost_work_failed_starts_and_too_few_kills
     assert fi.verdict("distill", _report(differences=["student.zip/w"]), kills=1) != []
     assert fi.verdict("suite", _report(lost_or_altered=["row 0"]), kills=1) != []
     assert fi.verdict("roa", _report(failed_starts=["Traceback"]), kills=1) != []
-    # a resumed training's model differs by design (documented); an unkilled one may not
-    assert fi.verdict("train", _report(differences=["model.zip/w"]), kills=1) == []
+    # a resumed training's model must equal the uninterrupted run's, as an unkilled one must
+    assert fi.verdict("train", _report(differences=["model.zip/w"]), kills=1) != []
     assert fi.verdict("train", _report(differences=["model.zip/w"], kill_moments_s=[]), kills=0) != []
     assert fi.verdict("train", _report(lost_or_altered=["model_1024_steps.zip/w"]), kills=1) != []
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("command", ["distill", "suite"])
+@pytest.mark.parametrize("command", ["train", "distill", "suite"])
 def test_a_killed_and_resumed_command_ends_with_the_uninterrupted_outputs(tmp_path, command):
     report = fi.inject(command, str(tmp_path), kills=2, rng=np.random.default_rng(0))
     assert report["kills"] == 2

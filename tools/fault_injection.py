@@ -17,11 +17,11 @@ compared, and the next attempt begins in a fresh folder.) For every finished att
 * the files that were complete when a kill landed (for training: the checkpoints written before
   the first kill) are unchanged at the end and equal the uninterrupted run's.
 
-A resumed ``confine train`` continues from its last checkpoint with its environments reset (an SB3
-checkpoint holds the model and its optimiser, not the rollout's random state or the episodes in
-progress), so its final model is not the uninterrupted run's: that difference is reported and
-is not a failure; the checkpoints written before the first kill must still be identical. The exit
-code is 1 on any other difference, on a start that failed, or when fewer kills landed than asked.
+A resumed ``confine train`` goes on from its last checkpoint with the training state saved beside
+it (:mod:`baselines.training_state`: the environments, the random generators and the step counts
+at the start of a rollout), so its final model and its model selection's pick must equal the
+uninterrupted run's too. The exit code is 1 on any difference, on a start that failed, or when
+fewer kills landed than asked.
 """
 
 from __future__ import annotations
@@ -88,7 +88,11 @@ def _stable_log(path: str) -> list[dict]:
 def outputs(command: str, folder: str, stdout: str) -> dict[str, object]:
     """What a finished run of ``command`` produced, as comparable values."""
     if command == "train":
-        return {"model.zip": _weights(os.path.join(folder, "model.zip"))}
+        with open(os.path.join(folder, "best", "selection.json")) as f:
+            selection = json.load(f)
+        return {"model.zip": _weights(os.path.join(folder, "model.zip")),
+                "best/best_model.zip": _weights(os.path.join(folder, "best", "best_model.zip")),
+                "best/selection.json": selection}
     if command == "distill":
         found: dict[str, object] = {"student.zip": _weights(os.path.join(folder, "student.zip")),
                                     "log.jsonl": _stable_log(os.path.join(folder, "log.jsonl"))}
@@ -223,7 +227,7 @@ def inject(command: str, out: str, kills: int, rng: np.random.Generator) -> dict
 
 def verdict(command: str, report: dict, kills: int) -> list[str]:
     """What fails the run: failed starts, lost or altered finished work, too few kills, and any
-    difference in the outputs except a resumed training's model (documented above)."""
+    difference in the outputs."""
     problems = []
     if report["kills"] < kills:
         problems.append(f"{command}: {report['kills']} kills landed, {kills} asked")
@@ -232,8 +236,7 @@ def verdict(command: str, report: dict, kills: int) -> list[str]:
             problems.append(f"{command} attempt {i}: a start failed: {a['failed_starts'][0][-500:]}")
         if a["lost_or_altered"]:
             problems.append(f"{command} attempt {i}: finished work lost or altered: {a['lost_or_altered']}")
-        resumed_training = command == "train" and a["kill_moments_s"]
-        if a["differences"] and not resumed_training:
+        if a["differences"]:
             problems.append(f"{command} attempt {i}: outputs differ from the uninterrupted run's: {a['differences']}")
     return problems
 

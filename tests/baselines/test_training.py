@@ -62,25 +62,61 @@ def test_ppo_smoke_run_saves_the_trained_policy_and_its_normalisation(tmp_path):
     assert not all(torch.equal(weights[k], other[k]) for k in weights)
 
 
-def test_resume_after_kill(tmp_path):
-    run = str(tmp_path / "killed")
+@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM])
+def test_a_killed_or_interrupted_run_resumes_to_the_uninterrupted_runs_models(tmp_path, how):
+    """SIGKILL leaves only the checkpoints; SIGTERM writes the snapshot of the rollout in progress.
+    Either way ``--resume`` goes on from the training state saved beside the checkpoint, so the
+    final model and the selected one equal, tensor for tensor, those of a run that never stopped
+    (checkpoints every 1024 steps fall inside rollouts of 512, so the grid is not the rollouts')."""
+    from baselines.recipe import same_weights
+
+    settings = {"timesteps": 20000, "n_envs": 8, "checkpoint_every": 1024, "eval_episodes": 2,
+                "hyperparams": {"n_steps": 64, "batch_size": 256, "n_epochs": 1}, "env_kwargs": {"horizon": 1.0}}
+    reference = train(RunRequest("ppo", run_dir=str(tmp_path / "reference"), **settings), progress=False)
+    run = str(tmp_path / "stopped")
     cmd = [sys.executable, "-m", "baselines.train_command", "--timesteps", "20000", "--n-envs", "8", "--run-dir", run,
            "--checkpoint-every", "1024", "--eval-episodes", "2", "--no-progress", "--hyperparams",
            "n_steps=64", "batch_size=256", "n_epochs=1", "--env-kwargs", "horizon=1.0"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
-    while time.time() < deadline and len(glob.glob(os.path.join(run, "checkpoints", "model_*_steps.zip"))) < 2:
+    while time.time() < deadline and len(glob.glob(os.path.join(run, "checkpoints", "model_*_steps.zip"))) < 4:
         time.sleep(0.2)
-    proc.send_signal(signal.SIGKILL)  # no chance to clean up: only the checkpoints survive
+    proc.send_signal(how)
     proc.wait()
     assert not os.path.exists(os.path.join(run, "model.zip"))
+    states = glob.glob(os.path.join(run, "checkpoints", "model_state_*_steps.pkl"))
+    assert len(states) >= 4
     done = subprocess.run([sys.executable, "-m", "baselines.train_command", "--resume", run, "--no-progress"], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
-    model = PPO.load(os.path.join(run, "model.zip"), device="cpu")
-    assert model.num_timesteps >= 20000
+    assert "no training state" not in done.stdout
+    for name in ("model.zip", os.path.join("best", "best_model.zip")):
+        assert same_weights(os.path.join(run, name), os.path.join(reference, name)) == [], name
+    with open(os.path.join(run, "best", "selection.json")) as f, \
+            open(os.path.join(reference, "best", "selection.json")) as g:
+        assert json.load(f) == json.load(g)
     with open(os.path.join(run, "command.txt")) as f:
         assert f.read().count("confine train") == 2
+
+
+def test_a_checkpoint_without_its_training_state_resumes_with_a_warning_and_differs(tmp_path, capsys):
+    """An older checkpoint (no state file) still resumes, with its environments reset, and says so:
+    then the model is not the uninterrupted run's, which shows what the state file carries."""
+    from baselines.recipe import same_weights
+
+    settings = {"timesteps": 2048, "n_envs": 8, "checkpoint_every": 1024, "eval_episodes": 2,
+                "hyperparams": SMALL, "env_kwargs": {"horizon": 1.0}}
+    reference = train(RunRequest("ppo", run_dir=str(tmp_path / "reference"), **settings), progress=False)
+    run = str(tmp_path / "old")
+    train(RunRequest("ppo", run_dir=run, **settings), progress=False)
+    checkpoints = os.path.join(run, "checkpoints")
+    for path in glob.glob(os.path.join(checkpoints, "*_2048_steps.*")) + [os.path.join(run, "model.zip")]:
+        os.remove(path)
+    os.remove(os.path.join(checkpoints, "model_state_1024_steps.pkl"))
+    capsys.readouterr()
+    train(resume=run, progress=False)
+    assert "no training state beside it" in capsys.readouterr().out
+    assert same_weights(os.path.join(run, "model.zip"), os.path.join(reference, "model.zip")) != []
 
 
 @pytest.mark.parametrize("record", [1e12, -1e12])
