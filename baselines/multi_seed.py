@@ -47,7 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BOOTSTRAP_SEED = 0  # the bootstrap's draws: fixed, so that a record's intervals can be recomputed exactly
 
 
-MODELS = ("ppo_case1", "ppo_generalist", "ppo_m2", "ppo_m3", "ppo_distilled")  # recipes of shipped models
+MODELS = ("ppo_case1", "ppo_generalist", "ppo_m2", "ppo_m3", "ppo_distilled", "es_scratch")  # recipes of shipped models
 BASELINE = "open_loop:cw"  # with the model's number of leaders: the paper's leader, or the phased open loop
 
 
@@ -64,9 +64,10 @@ def train_seed(model: str, out: str, seed: int) -> dict:
     t0 = time.perf_counter()
     with open(os.path.join(path, "multi_seed.log"), "a") as log:
         subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
-    walls = [training_wall_s(os.path.join(path, stage.name)) for stage in load_recipe(model).stages
-             if stage.kind == "train"]
-    wall = None if None in walls else sum(walls)
+    walls = [training_wall_s(os.path.join(path, stage.name)) if stage.kind == "train"
+             else search_wall_s(os.path.join(path, stage.name)) for stage in load_recipe(model).stages
+             if stage.kind in ("train", "evolve")]
+    wall = None if None in walls or not walls else sum(walls)
     return {"seed": seed, "command": " ".join(cmd), "wall_s": time.perf_counter() - t0 if wall is None else wall,
             "model": os.path.join(path, "model.zip")}
 
@@ -91,6 +92,15 @@ def training_wall_s(run_dir: str) -> float | None:
         if times:
             total += max(times) - min(times)
     return total if files else None
+
+
+def search_wall_s(run_dir: str) -> float | None:
+    """The seconds an evolution search ran, summed over its generations' log lines (so over every
+    start or resume); ``None`` without a log."""
+    from baselines.atomic import read_jsonl
+
+    log = Path(run_dir, "log.jsonl")
+    return sum(row["wall_s"] for row in read_jsonl(log)) if log.exists() else None
 
 
 def _score(scored: dict, metric: str) -> float:

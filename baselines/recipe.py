@@ -116,11 +116,18 @@ def _run_distill(recipe: Recipe, stage: Stage, seed: int, folder: str, built: di
     return model
 
 
+def _run_evolve(recipe: Recipe, stage: Stage, seed: int, folder: str, built: dict, progress: bool) -> str:
+    from baselines.evolution import EvolutionSettings, evolve
+
+    return evolve(EvolutionSettings.from_options(dict(stage.options or {})), seed, folder, progress)
+
+
 def _run_recipe_stage(recipe: Recipe, stage: Stage, seed: int, folder: str, built: dict, progress: bool) -> str:
     return run_recipe(stage.options, seed, folder, progress)
 
 
-_RUNNERS = {"train": _run_train, "select": _run_select, "distill": _run_distill, "recipe": _run_recipe_stage}
+_RUNNERS = {"train": _run_train, "select": _run_select, "distill": _run_distill, "evolve": _run_evolve,
+            "recipe": _run_recipe_stage}
 
 
 def same_weights(a: str, b: str) -> list[str]:
@@ -142,6 +149,8 @@ def shipped_check(recipe_name: str, seed: int, model: str) -> str | None:
     if not recipe.shipped:
         return None
     shipped = MODELS / f"{recipe.shipped}.zip"
+    if not shipped.exists():
+        return None
     card = _card_of(str(shipped))
     if card.get("seed") != seed:
         return None

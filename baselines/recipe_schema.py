@@ -16,6 +16,9 @@ A recipe is a mapping with ``description``, ``shipped`` (the shipped model it bu
 ``distill``
     A run of :mod:`baselines.distill` with these options (its argument names, ``_`` for ``-``;
     the seed is the recipe's).
+``evolve``
+    A CMA-ES search of :mod:`baselines.evolution`, with these
+    :class:`~baselines.evolution.EvolutionSettings` (the seed is the recipe's).
 ``recipe``
     Another recipe, run with the same seed.
 
@@ -32,7 +35,7 @@ import yaml
 
 RECIPES = Path(__file__).resolve().parent / "recipes"
 MODELS = Path(__file__).resolve().parent / "models"
-STAGE_KINDS = ("train", "select", "distill", "recipe")
+STAGE_KINDS = ("train", "select", "distill", "evolve", "recipe")
 TRAIN_KEYS = {"algo", "hyperparams", "eval_episodes", "checkpoint_every", "init_from", "output"}
 SELECT_KEYS = {"from", "after_steps", "episodes", "seed", "env_kwargs"}
 OUTPUTS = ("best", "final")
@@ -128,6 +131,13 @@ def _check_stage(where: str, stage: Stage, earlier: set[str]) -> None:
             raise ValueError(f"{at}: select takes exactly {sorted(SELECT_KEYS)}, got {sorted(stage.options)}")
         if stage.options["from"] not in earlier:
             raise ValueError(f"{at}: selects from {stage.options['from']!r}, which is not an earlier stage")
+    elif stage.kind == "evolve":
+        from baselines.evolution import EvolutionSettings
+
+        try:
+            EvolutionSettings.from_options(dict(stage.options or {}))
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{at}: {error}") from error
     elif stage.kind == "recipe":
         load_recipe(stage.options)
     for ref in _references(stage.options):
