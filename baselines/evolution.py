@@ -127,9 +127,10 @@ def _scenario(settings: EvolutionSettings, horizon: float | None):
 
 
 def fitness(population: Population, params: np.ndarray, scenario, radii: np.ndarray, seeds: np.ndarray,
-            ) -> tuple[np.ndarray, np.ndarray]:
+            ) -> tuple[np.ndarray, np.ndarray, int]:
     """Every candidate's mean fraction of the horizon confined and its fraction of draws confined
-    throughout, over the draws ``(radii[e], seeds[e])``, each played by every candidate."""
+    throughout, over the draws ``(radii[e], seeds[e])``, each played by every candidate; and the
+    env steps played (each draw's steps up to its end)."""
     from confine_env.core.engine import BatchEngine
 
     p, e = len(params), len(radii)
@@ -147,19 +148,20 @@ def fitness(population: Population, params: np.ndarray, scenario, radii: np.ndar
     alive = engine.confined.copy()
     survived = np.zeros(p * e)
     obs = engine.observe()[:, 0]
-    steps = scenario.max_steps
+    steps, played = scenario.max_steps, 0
     for k in range(steps):
         if k % 64 == 63 and not alive.all():  # drop decided draws, as the ROA estimate does
             keep = np.flatnonzero(alive)
             if keep.size == 0:
                 break
             engine, obs, lane, candidate, alive = engine.take(keep), obs[keep], lane[keep], candidate[keep], alive[keep]
+        played += int(alive.sum())
         result = engine.step(population.actions(weights, candidate, obs)[:, None, :])
         obs = result.obs[:, 0]
         alive &= engine.confined & ~result.terminated
         survived[lane[alive]] += 1
     survived = survived.reshape(p, e) / steps
-    return survived.mean(axis=1), (survived >= 1.0).mean(axis=1)
+    return survived.mean(axis=1), (survived >= 1.0).mean(axis=1), played
 
 
 @dataclass
@@ -177,7 +179,7 @@ def _selection_score(population: Population, settings: EvolutionSettings, mean: 
     n = settings.selection_episodes
     seeds = SELECTION_SEED + np.arange(n)
     radii = np.full(n, settings.init_radius[1])
-    _, success = fitness(population, mean[None, :], _scenario(settings, None), radii, seeds)
+    _, success, _ = fitness(population, mean[None, :], _scenario(settings, None), radii, seeds)
     return float(success[0])
 
 
@@ -220,9 +222,9 @@ def evolve(settings: EvolutionSettings, seed: int, out: str, progress: bool = Tr
         radii = draws.uniform(*settings.init_radius, settings.episodes)
         seeds = draws.integers(2**31, size=settings.episodes)
         candidates = np.asarray(search.es.ask())
-        time_confined, confined = fitness(population, candidates, train_scenario, radii, seeds)
+        time_confined, confined, played = fitness(population, candidates, train_scenario, radii, seeds)
         search.es.tell(list(candidates), list(-time_confined))  # CMA-ES minimises
-        search.env_steps += int(len(candidates) * settings.episodes * train_scenario.max_steps)
+        search.env_steps += played  # the training episodes' steps (selection plays are not counted)
         row = {"generation": g + 1, "env_steps": search.env_steps, "best": float(time_confined.max()),
                "mean": float(time_confined.mean()), "confined": float(confined.max()), "sigma": float(search.es.sigma)}
         mean = np.asarray(search.es.mean)

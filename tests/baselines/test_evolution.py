@@ -36,9 +36,10 @@ def test_a_candidates_fitness_does_not_depend_on_the_others_in_its_batch():
     params = rng.normal(0, 1.0, (5, population.size))
     scenario = _scenario(EvolutionSettings(), 2.0)
     radii, seeds = np.array([0.1, 0.25, 0.2]), np.array([3, 4, 5])
-    together, _ = fitness(population, params, scenario, radii, seeds)
-    alone, _ = fitness(population, params[3:4], scenario, radii, seeds)
+    together, _, steps = fitness(population, params, scenario, radii, seeds)
+    alone, _, alone_steps = fitness(population, params[3:4], scenario, radii, seeds)
     assert together[3] == alone[0]
+    assert 0 < alone_steps < steps <= 5 * 3 * scenario.max_steps
     assert len(set(np.round(together, 9))) > 1  # the candidates do differ
 
 
