@@ -62,7 +62,7 @@ PROTOCOL = Protocol()
 TASKS = (Task("case1", "Case 1", "case1", 1), Task("case1_m2", "Case 1, 2 leaders", "case1", 2),
          Task("case1_m3", "Case 1, 3 leaders", "case1", 3), Task("case2", "Case 2", "case2", 1, r50=False))
 DEFAULT_SPECS = ("open_loop:cw", *(os.path.join(MODELS, f"{name}.zip") for name in
-                                   ("ppo_case1", "ppo_generalist", "ppo_distilled", "ppo_m2", "ppo_m3")))
+                                   ("ppo_case1", "ppo_generalist", "ppo_distilled", "es_scratch", "ppo_m2", "ppo_m3")))
 
 
 def score_policy(policy, scenario, protocol: Protocol = PROTOCOL, roa: bool = True) -> dict:
@@ -140,10 +140,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("specs", nargs="*", help="policy specs (default: the open loop and every shipped model)")
     p.add_argument("--record", default=None, metavar="PATH",
                    help="write the record (results/records/leaderboard.json renders the docs' leaderboard)")
+    p.add_argument("--update", action="store_true",
+                   help="score only the given specs and replace or add their rows in the record at --record; "
+                        "the other rows keep theirs, and the record says which run gave which row")
     p.add_argument("--quick", action="store_true",
                    help="a smoke run: 8 episodes and 32 draws at radii 0.1 and 0.3 (not the protocol)")
     args = p.parse_args(argv)
+    if args.update and not (args.record and args.specs):
+        p.error("--update needs --record PATH and the specs to score")
     protocol = Protocol(episodes=8, roa_samples=32, radii=(0.1, 0.3)) if args.quick else PROTOCOL
+    if args.update:
+        _recorded_on(args.record, protocol)  # before the scoring, which may take long
     command = "confine benchmark " + shlex.join(sys.argv[1:] if argv is None else argv)
     started = provenance(command.strip())  # the code that ran is the one at the start
     rows = []
@@ -151,10 +158,34 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(scorecard(spec, protocol))
         print(format_scorecard(rows[-1:]).splitlines()[-1], flush=True)
     print("\n" + format_scorecard(rows))
-    if args.record:
+    if args.record and args.update:
+        _update_record(args.record, rows, started, protocol)
+    elif args.record:
         write_record(args.record, {**started, "protocol": asdict(protocol),
                                    "tasks": [asdict(t) for t in TASKS], "rows": rows})
     return 0
+
+
+def _recorded_on(path: str, protocol: Protocol) -> dict:
+    """The record at ``path``, which must have been scored on ``protocol``."""
+    import json
+
+    with open(path) as f:
+        record = json.load(f)
+    if record["protocol"] != json.loads(json.dumps(asdict(protocol))):
+        raise ValueError(f"{path} was scored on another protocol ({record['protocol']}); rows of two protocols "
+                         "cannot share a leaderboard")
+    return record
+
+
+def _update_record(path: str, rows: list[dict], started: dict, protocol: Protocol) -> None:
+    """Replace (same spec) or append ``rows`` in the record at ``path``, which must have been
+    scored on the same protocol, noting the run that gave them under ``updates``."""
+    record = _recorded_on(path, protocol)
+    new = {row["spec"]: row for row in rows}
+    record["rows"] = [new.pop(row["spec"], row) for row in record["rows"]] + list(new.values())
+    record.setdefault("updates", []).append({**started, "specs": [row["spec"] for row in rows]})
+    write_record(path, record)
 
 
 if __name__ == "__main__":

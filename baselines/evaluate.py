@@ -41,6 +41,7 @@ from confine_env.analysis.stats import wilson_interval
 
 SHIPPED_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_case1.zip")
 GENERALIST_MODEL = os.path.join(os.path.dirname(__file__), "models", "ppo_generalist.zip")
+SCRATCH_MODEL = os.path.join(os.path.dirname(__file__), "models", "es_scratch.zip")  # no open-loop base
 
 
 @dataclass
@@ -174,9 +175,10 @@ def write_gif(recorded, path: str, frames: int = 80) -> None:
 
 
 def default_policies() -> list[str]:
-    """The paper's leader in both directions, the Case 1 specialist and the generalist."""
+    """The paper's leader in both directions, the Case 1 specialist, the generalist and the leader
+    learned from scratch."""
     specs = ["open_loop:cw", "open_loop:ccw"]
-    return specs + [p for p in (SHIPPED_MODEL, GENERALIST_MODEL) if os.path.exists(p)]
+    return specs + [p for p in (SHIPPED_MODEL, GENERALIST_MODEL, SCRATCH_MODEL) if os.path.exists(p)]
 
 
 def suite_policies() -> list[str]:

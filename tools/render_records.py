@@ -42,6 +42,13 @@ def _recorded_by(record: dict, detail: str = "") -> str:
     return f"Recorded by `{record['command']}`{detail} at commit `{(record['commit'] or '?')[:10]}`{changes}."
 
 
+def _updates(record: dict) -> str:
+    """The rows that later runs (``confine benchmark --update``) replaced or added, and their runs."""
+    labels = {row["spec"]: row["label"] for row in record["rows"]}
+    return "".join(f" The {', '.join(f'`{labels[spec]}`' for spec in update['specs'])} row: "
+                   + _recorded_by(update)[0].lower() + _recorded_by(update)[1:] for update in record.get("updates", []))
+
+
 def _with_leaders(record: dict) -> str:
     m = record.get("n_leaders", 1)
     return f" with {m} leaders" if m > 1 else ""
@@ -153,7 +160,7 @@ def render_leaderboard(record: dict, view: str | None = None) -> str:
              f"Success: {p['episodes']} episodes from the scenario's ball (0.125 in Case 1, 0.5 in Case 2; env seeds "
              f"{p['episode_seed']}.."
              f"{p['episode_seed'] + p['episodes'] - 1}); r50: {p['roa_samples']} draws per radius (seed "
-             f"{p['roa_seed']:,}). " + _recorded_by(record)]
+             f"{p['roa_seed']:,}). " + _recorded_by(record) + _updates(record)]
     if view not in (None, "scorecard"):
         raise ValueError(f"record leaderboard has the views scorecard and the full page, not {view!r}")
     seeds = sorted(RECORDS.glob("seeds_*.json"))

@@ -76,3 +76,23 @@ def test_the_recorded_leaderboard_was_run_on_todays_protocol_and_tasks():
         record = json.load(f)
     assert record["protocol"] == {**asdict(PROTOCOL), "radii": list(PROTOCOL.radii)}
     assert record["tasks"] == [asdict(t) for t in TASKS]
+
+
+def test_an_update_replaces_or_adds_only_its_rows_and_says_which_run_gave_them(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    from tools.render_records import render_leaderboard
+
+    record = tmp_path / "leaderboard.json"
+    assert main(["--quick", "zero", "random:1", "--record", str(record)]) == 0
+    before = json.loads(record.read_text())
+    assert main(["--quick", "random:1", "open_loop:cw", "--record", str(record), "--update"]) == 0
+    after = json.loads(record.read_text())
+    assert [row["spec"] for row in after["rows"]] == ["zero", "random:1", "open_loop:cw"]
+    assert after["rows"][0] == before["rows"][0] and after["command"] == before["command"]
+    assert after["updates"][0]["specs"] == ["random:1", "open_loop:cw"]
+    assert "The `random:1`, `open_loop:cw` row: recorded by `confine benchmark --quick random:1" in \
+        render_leaderboard(after, "scorecard")
+    with pytest.raises(ValueError, match="another protocol"):  # the full protocol's rows cannot join quick ones
+        main(["zero", "--record", str(record), "--update"])
+    with pytest.raises(SystemExit):
+        main(["--quick", "--record", str(record), "--update"])  # no specs

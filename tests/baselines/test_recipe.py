@@ -29,6 +29,11 @@ def test_every_shipped_card_names_its_recipe_and_seed_and_the_recipe_builds_it(n
         options = {k: v for k, v in last.options.items() if k not in ("student", "planner")}
         assert {k: card["distill"][k] for k in options} == options
         assert card["distill"]["seed"] == card["seed"]
+    elif last.kind == "evolve":
+        from baselines.evolution import EvolutionSettings
+
+        assert card["evolution"] == {**vars(EvolutionSettings.from_options(last.options)),
+                                     "init_radius": list(last.options["init_radius"])}
     else:
         stage = recipe.train_stage()
         assert card["hyperparams"] == stage["hyperparams"]
