@@ -241,6 +241,8 @@ def evolve(settings: EvolutionSettings, seed: int, out: str, progress: bool = Tr
         if progress:
             print(json.dumps(row), flush=True)
     model = os.path.join(out, "model.zip")
+    if os.path.exists(model) and done_rows >= settings.generations:  # found finished: leave its files alone
+        return model
     save_model(population, search.best_mean, settings, model)
     write_text_atomically(os.path.join(out, "config.yml"), yaml.safe_dump(card(settings, seed), sort_keys=False))
     write_text_atomically(os.path.join(out, "selection.json"),

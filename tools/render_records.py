@@ -217,9 +217,24 @@ def render_soak(record: dict, view: str | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def render_curves(record: dict, view: str | None = None) -> str:
+    """The learning curves' ends: per method and seed, its env steps, its last training episodes'
+    length as a fraction of the horizon and, where logged, its last selection success."""
+    if view is not None:
+        raise ValueError(f"record curves has one view, the full table, not {view!r}")
+    lines = ["| method | seed | env steps | last training episodes / horizon | last selection success |",
+             "|---|---|---|---|---|"]
+    for method in record["methods"].values():
+        for seed, c in sorted(method["seeds"].items(), key=lambda item: int(item[0])):
+            selection = f"{c['selection_success'][-1]:.3f}" if c.get("selection_success") else "n/a"
+            lines.append(f"| {method['label']} | {seed} | {c['env_steps'][-1]:,} | {c['train_fraction'][-1]:.3f} | "
+                         f"{selection} |")
+    return "\n".join(lines + ["", _recorded_by(record)]) + "\n"
+
+
 RENDERERS = {"leaderboard": render_leaderboard, "fault_injection": render_fault_injection, "soak": render_soak,
              "accuracy": render_accuracy, "seeds_": render_multi_seed, "work_precision": render_work_precision,
-             "bench": render_bench, "evaluate": render_evaluate}
+             "bench": render_bench, "evaluate": render_evaluate, "curves_": render_curves}
 
 
 def render(name: str, view: str | None = None) -> str:
