@@ -49,6 +49,15 @@ def _updates(record: dict) -> str:
                    + _recorded_by(update)[0].lower() + _recorded_by(update)[1:] for update in record.get("updates", []))
 
 
+def _r50(scored: dict, protocol: dict) -> str:
+    """A run's r50, or where the sweep left it: below its smallest radius (counted as 0 in the
+    aggregates) or beyond its largest."""
+    if scored["r50"] is not None:
+        return _interval(scored["r50"])
+    radii = protocol["radii"]
+    return f"< {min(radii):g} (counted as 0)" if scored["roa_fractions"][0] < 0.5 else f"> {max(radii):g}"
+
+
 def _with_leaders(record: dict) -> str:
     m = record.get("n_leaders", 1)
     return f" with {m} leaders" if m > 1 else ""
@@ -75,7 +84,7 @@ def render_multi_seed(record: dict, view: str | None = None) -> str:
     p = record["protocol"]
     lines = ["| | held-out success (95% CI) | r50 |", "|---|---|---|"]
     for s in seeds:
-        lines.append(f"| seed {s['seed']} | {_interval(s['success'], s['success_ci'])} | {_interval(s['r50'])} |")
+        lines.append(f"| seed {s['seed']} | {_interval(s['success'], s['success_ci'])} | {_r50(s, p)} |")
     n = len(seeds)
     lines += [f"| **IQM over {n} seeds** (stratified bootstrap 95% CI) | "
               f"**{_interval(agg['success']['iqm'], agg['success']['iqm_ci'])}** | "
