@@ -184,7 +184,9 @@ def _update_record(path: str, rows: list[dict], started: dict, protocol: Protoco
     record = _recorded_on(path, protocol)
     new = {row["spec"]: row for row in rows}
     record["rows"] = [new.pop(row["spec"], row) for row in record["rows"]] + list(new.values())
-    record.setdefault("updates", []).append({**started, "specs": [row["spec"] for row in rows]})
+    scored = [row["spec"] for row in rows]
+    earlier = [{**u, "specs": [x for x in u["specs"] if x not in scored]} for u in record.get("updates", [])]
+    record["updates"] = [u for u in earlier if u["specs"]] + [{**started, "specs": scored}]
     write_record(path, record)
 
 

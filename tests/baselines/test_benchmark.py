@@ -92,6 +92,9 @@ def test_an_update_replaces_or_adds_only_its_rows_and_says_which_run_gave_them(t
     assert after["updates"][0]["specs"] == ["random:1", "open_loop:cw"]
     assert "The `random:1`, `open_loop:cw` row: recorded by `confine benchmark --quick random:1" in \
         render_leaderboard(after, "scorecard")
+    assert main(["--quick", "open_loop:cw", "--record", str(record), "--update"]) == 0  # scored again: its new run
+    again = json.loads(record.read_text())
+    assert [u["specs"] for u in again["updates"]] == [["random:1"], ["open_loop:cw"]]
     with pytest.raises(ValueError, match="another protocol"):  # the full protocol's rows cannot join quick ones
         main(["zero", "--record", str(record), "--update"])
     with pytest.raises(SystemExit):
