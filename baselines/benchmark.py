@@ -178,15 +178,21 @@ def _recorded_on(path: str, protocol: Protocol) -> dict:
     return record
 
 
+def _same_spec(spec: str) -> str:
+    """A spec as a key: a model file by its real path, so that an absolute and a relative path match."""
+    return os.path.realpath(spec) if os.path.exists(spec) else spec
+
+
 def _update_record(path: str, rows: list[dict], started: dict, protocol: Protocol) -> None:
     """Replace (same spec) or append ``rows`` in the record at ``path``, which must have been
     scored on the same protocol, noting the run that gave them under ``updates``."""
     record = _recorded_on(path, protocol)
-    new = {row["spec"]: row for row in rows}
-    record["rows"] = [new.pop(row["spec"], row) for row in record["rows"]] + list(new.values())
-    scored = [row["spec"] for row in rows]
-    earlier = [{**u, "specs": [x for x in u["specs"] if x not in scored]} for u in record.get("updates", [])]
-    record["updates"] = [u for u in earlier if u["specs"]] + [{**started, "specs": scored}]
+    new = {_same_spec(row["spec"]): row for row in rows}
+    record["rows"] = [new.pop(_same_spec(row["spec"]), row) for row in record["rows"]] + list(new.values())
+    scored = {_same_spec(row["spec"]) for row in rows}
+    earlier = [{**u, "specs": [x for x in u["specs"] if _same_spec(x) not in scored]}
+               for u in record.get("updates", [])]
+    record["updates"] = [u for u in earlier if u["specs"]] + [{**started, "specs": [row["spec"] for row in rows]}]
     write_record(path, record)
 
 

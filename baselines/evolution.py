@@ -16,7 +16,8 @@ which is the region-of-attraction estimate's success (:mod:`confine_env.analysis
 graded. Every ``select_every`` generations the distribution's mean plays ``selection_episodes``
 fixed draws from :data:`SELECTION_SEED` onwards (seeds that evaluation never draws); the best
 mean so far is the output. After every generation the search's state is written whole
-(``state.pkl``), so that the same command goes on after a kill.
+(``state.pkl``), so that the same command goes on after a kill; ``selection.json`` is written
+after the model and its card, and marks the search finished.
 """
 
 from __future__ import annotations
@@ -211,8 +212,8 @@ def evolve(settings: EvolutionSettings, seed: int, out: str, progress: bool = Tr
         options = {"popsize": settings.popsize, "seed": seed + 1, "verbose": -9}
         search = _Search(cma.CMAEvolutionStrategy(np.zeros(population.size), settings.sigma0, options), 0,
                          -1.0, None, 0)
-    done_rows = len(read_jsonl(log_path)) if os.path.exists(log_path) else 0
-    if done_rows > search.generation:  # a kill between the log line and the state: keep the state's count
+    # a kill between a generation's log line and its state: the state's count wins
+    if os.path.exists(log_path) and len(read_jsonl(log_path)) > search.generation:
         rows = read_jsonl(log_path)[:search.generation]
         write_text_atomically(log_path, "".join(json.dumps(r) + "\n" for r in rows))
     while search.generation < settings.generations:
@@ -240,13 +241,15 @@ def evolve(settings: EvolutionSettings, seed: int, out: str, progress: bool = Tr
             pickle.dump(search, f)
         if progress:
             print(json.dumps(row), flush=True)
-    model = os.path.join(out, "model.zip")
-    if os.path.exists(model) and done_rows >= settings.generations:  # found finished: leave its files alone
-        return model
-    save_model(population, search.best_mean, settings, model)
+    model, record = os.path.join(out, "model.zip"), os.path.join(out, "selection.json")
+    if os.path.exists(record):  # the outputs of a finished search: the record is written last, and commits them
+        with open(record) as f:
+            if json.load(f).get("generations") == settings.generations:
+                return model
     write_text_atomically(os.path.join(out, "config.yml"), yaml.safe_dump(card(settings, seed), sort_keys=False))
-    write_text_atomically(os.path.join(out, "selection.json"),
-                          json.dumps({"selection_success": search.best_selection}, indent=1))
+    save_model(population, search.best_mean, settings, model)
+    write_text_atomically(record, json.dumps({"selection_success": search.best_selection,
+                                              "generations": settings.generations}, indent=1))
     return model
 
 

@@ -447,6 +447,8 @@ def _callbacks(run: _Run):
             run.snapshot = (start, snapshot)
             end = start + self.model.n_steps * self.model.n_envs
             for steps in range((start // self.every + 1) * self.every, end + 1, self.every):
+                if steps == end and end >= run.total:
+                    continue  # the run's last step: the finished checkpoint takes that name, after training
                 _save_checkpoint(run, None, steps=steps, snapshot=snapshot)
 
     save_freq = max(1, run.checkpoint_every // run.n_envs)
@@ -525,12 +527,9 @@ def _save_checkpoint(run: _Run, tag: str | None, steps: int | None = None,
 
 def _save_interrupted(run: _Run) -> None:
     """On an interrupt: PPO's snapshot of the rollout in progress (its start), so that the resumed
-    run is exact, unless a checkpoint of that name exists; SAC's model as it is."""
-    if run.snapshot is None:
-        _save_checkpoint(run, "interrupted")
-        return
-    steps, snapshot = run.snapshot
-    if os.path.exists(os.path.join(run.checkpoints, f"model_{steps}_steps.zip")):
+    run is exact; SAC's model as it is; nothing when a checkpoint of that name exists."""
+    steps, snapshot = run.snapshot if run.snapshot is not None else (run.model.num_timesteps, None)
+    if os.path.exists(os.path.join(run.checkpoints, f"model_{steps}_steps.zip")):  # never rewrite finished work
         print(f"\ninterrupted: continue with --resume {run.run_dir} (from its last checkpoint)")
         return
     _save_checkpoint(run, "interrupted", steps=steps, snapshot=snapshot)

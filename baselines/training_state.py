@@ -9,8 +9,9 @@ torch (the policy's action samples), NumPy (the minibatch order) and Python, and
 step counts. :func:`capture` takes all of them at the start of a rollout, when no rollout data
 is half collected, and :func:`restore_envs` and :func:`restore_generators` put them back.
 
-Only on-policy algorithms have such a clean point in their loop; an off-policy run (SAC) resumes
-from its model and replay buffer with its environments reset.
+Only on-policy algorithms have such a clean point in their loop, and only without gSDE (whose
+exploration matrices are drawn before it); an off-policy run (SAC) or a gSDE run resumes from
+its model (and replay buffer) with its environments reset, and says so.
 """
 
 from __future__ import annotations
@@ -29,10 +30,12 @@ _MONITOR_FIELDS = ("episode_returns", "episode_lengths", "episode_count", "t_sta
 
 
 def supports_exact_resume(model) -> bool:
-    """Whether ``model``'s loop has a rollout boundary at which :func:`capture` is complete."""
+    """Whether ``model``'s loop has a rollout boundary at which :func:`capture` is complete: an
+    on-policy algorithm without gSDE (SB3 draws gSDE's exploration matrices just before the
+    rollout starts, and they are not in the model's zip)."""
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
-    return isinstance(model, OnPolicyAlgorithm)
+    return isinstance(model, OnPolicyAlgorithm) and not getattr(model, "use_sde", False)
 
 
 def _layers(venv) -> list[dict[str, Any]]:

@@ -99,3 +99,13 @@ def test_an_update_replaces_or_adds_only_its_rows_and_says_which_run_gave_them(t
         main(["zero", "--record", str(record), "--update"])
     with pytest.raises(SystemExit):
         main(["--quick", "--record", str(record), "--update"])  # no specs
+
+
+def test_an_update_finds_a_model_row_by_its_file_whatever_the_path_says(tmp_path, monkeypatch):
+    from baselines.benchmark import _same_spec
+
+    model = tmp_path / "m.zip"
+    model.write_bytes(b"")
+    monkeypatch.chdir(tmp_path)
+    assert _same_spec(str(model)) == _same_spec("m.zip") == _same_spec(f"../{tmp_path.name}/m.zip")
+    assert _same_spec("open_loop:cw") == "open_loop:cw"

@@ -56,6 +56,19 @@ def test_a_stopped_search_goes_on_to_the_same_model_and_log(tmp_path):
         evolve(EvolutionSettings.from_options({**TINY, "hidden": 2}), 3, half, progress=False)
 
 
+def test_a_search_killed_while_writing_its_outputs_writes_them_again_and_an_extended_one_goes_on(tmp_path):
+    out = tmp_path / "search"
+    evolve(EvolutionSettings.from_options(TINY), 3, str(out), progress=False)
+    (out / "selection.json").unlink()  # as if killed after the model, before the record that commits it
+    (out / "config.yml").unlink()
+    evolve(EvolutionSettings.from_options(TINY), 3, str(out), progress=False)
+    assert (out / "config.yml").exists() and json.loads((out / "selection.json").read_text())["generations"] == 2
+    longer = evolve(EvolutionSettings.from_options({**TINY, "generations": 3}), 3, str(out), progress=False)
+    assert json.loads((out / "selection.json").read_text())["generations"] == 3
+    assert len((out / "log.jsonl").read_text().splitlines()) == 3
+    assert longer == str(out / "model.zip")
+
+
 def test_bad_settings_name_the_setting():
     with pytest.raises(ValueError, match="popsize"):
         EvolutionSettings(popsize=1)

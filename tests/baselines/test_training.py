@@ -351,3 +351,23 @@ def test_a_run_killed_between_its_last_checkpoint_and_its_final_model_gets_the_m
     from baselines.recipe import same_weights
 
     assert same_weights(os.path.join(run, "model.zip"), os.path.join(run, "checkpoints", "model_1024_steps.zip")) == []
+
+
+def test_each_checkpoint_is_written_once_and_gsde_runs_say_they_resume_approximately(tmp_path, monkeypatch):
+    """The last rollout's own grid step is left to the finished checkpoint, written after training,
+    so no name is written twice (a kill between two writes would leave a mismatched pair); gSDE
+    draws its exploration before a rollout starts, so its runs do not claim an exact resume."""
+    import baselines.train as train_module
+    from baselines.training_state import supports_exact_resume
+
+    written = []
+    save = train_module._save_checkpoint
+    monkeypatch.setattr(train_module, "_save_checkpoint",
+                        lambda run, tag, steps=None, snapshot=None: (written.append(steps or run.model.num_timesteps),
+                                                                     save(run, tag, steps, snapshot)))
+    request = RunRequest("ppo", run_dir=str(tmp_path / "grid"), timesteps=2048, n_envs=8, checkpoint_every=1024,
+                         eval_episodes=2, hyperparams={**SMALL, "n_epochs": 1}, env_kwargs={"horizon": 1.0})
+    train(request, progress=False)
+    assert sorted(written) == [1024, 2048] and len(set(written)) == len(written)
+    sde = PPO("MlpPolicy", ConfineEnv(), use_sde=True, device="cpu", n_steps=64)
+    assert not supports_exact_resume(sde) and supports_exact_resume(PPO("MlpPolicy", ConfineEnv(), device="cpu"))
