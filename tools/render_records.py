@@ -64,23 +64,10 @@ def _with_leaders(record: dict) -> str:
 
 
 def render_multi_seed(record: dict, view: str | None = None) -> str:
-    """The per-seed rows, rliable's aggregates, the shipped model and the baseline; with view
-    ``brief`` one row of aggregates (the README's)."""
+    """The per-seed rows, rliable's aggregates, the shipped model and the baseline."""
     agg, seeds = record["aggregate"], record["per_seed"]
-    if view == "brief":
-        shipped = record["shipped"]
-        return "\n".join([
-            "| recipe | training seeds | held-out success, IQM (95% CI) | r50, IQM (95% CI) | "
-            "P(a seed beats the baseline) | shipped model: success, r50 | baseline: success, r50 |",
-            "|---|---|---|---|---|---|---|",
-            f"| `{record['model']}` | {', '.join(str(s['seed']) for s in seeds)} | "
-            f"{_interval(agg['success']['iqm'], agg['success']['iqm_ci'])} | "
-            f"{_interval(agg['r50']['iqm'], agg['r50']['iqm_ci'])} | {_improvement(agg['success'])}, "
-            f"{_improvement(agg['r50'])} | {_interval(shipped['success'])}, {_interval(shipped['r50'])} | "
-            f"`{record['baseline']['spec']}`: {_interval(record['baseline']['success'])}, "
-            f"{_interval(record['baseline']['r50'])} |"]) + "\n"
     if view is not None:
-        raise ValueError(f"a multi-seed record has the views brief and the full table, not {view!r}")
+        raise ValueError(f"a multi-seed record has one view, the full table, not {view!r}")
     p = record["protocol"]
     lines = ["| | held-out success (95% CI) | r50 |", "|---|---|---|"]
     for s in seeds:
