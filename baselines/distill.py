@@ -345,10 +345,9 @@ class _Pool:
     def __init__(self, workers: int):
         self.executor = None
         if workers > 1:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
+            from baselines.worker_pool import process_pool
 
-            self.executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+            self.executor = process_pool(workers)
 
     def map(self, fn, jobs: list) -> list:
         return list(map(fn, jobs) if self.executor is None else self.executor.map(fn, jobs))

@@ -28,12 +28,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import os
 import subprocess
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +40,7 @@ import numpy as np
 from baselines.benchmark import PROTOCOL, score
 from baselines.recipe_schema import MODELS as MODELS_DIR
 from baselines.recipe_schema import load_recipe
+from baselines.worker_pool import process_pool
 from benchmarks.records import provenance, write_record
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -205,8 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"seed {t['seed']}: {t['model']} ({t['wall_s']:.0f} s)", flush=True)
     m = n_leaders(model)
     specs = [t["model"] for t in trained] + [BASELINE, str(MODELS_DIR / f"{load_recipe(model).shipped}.zip")]
-    spawn = multiprocessing.get_context("spawn")  # fresh workers: no forked torch or numba state
-    with ProcessPoolExecutor(max_workers=max(1, args.parallel), mp_context=spawn) as pool:  # the same numbers anywhere
+    with process_pool(max(1, args.parallel)) as pool:  # spawned: no forked torch or numba state
         scored = list(pool.map(score, specs, [m] * len(specs)))
     per_seed = [{**s, "seed": t["seed"], "train_wall_s": t["wall_s"]} for s, t in zip(scored, trained)]
     baseline, shipped = scored[-2:]

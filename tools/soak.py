@@ -20,7 +20,6 @@ import json
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -145,7 +144,9 @@ def main(argv: list[str] | None = None) -> int:
     budget = None if args.max_substeps is None else int(args.max_substeps)
     jobs = [(config, kind, per_share, args.seed + i, budget) for i, (config, kind) in enumerate(shares)]
     if args.workers > 1:
-        with ProcessPoolExecutor(args.workers) as pool:
+        from baselines.worker_pool import process_pool
+
+        with process_pool(args.workers, "fork") as pool:
             runs = list(pool.map(run_share, *zip(*jobs)))
     else:
         runs = [run_share(*job) for job in jobs]
