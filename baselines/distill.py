@@ -41,6 +41,7 @@ from typing import NamedTuple  # noqa: E402
 import numpy as np  # noqa: E402
 
 from baselines.atomic import append_jsonl, read_jsonl, write_text_atomically, written_atomically  # noqa: E402
+from baselines.run_lock import run_folder_lock  # noqa: E402
 
 TEACHER_BASE = os.path.join("baselines", "models", "ppo_case1.zip")
 # The planner's defaults but for the family: a pulse (+u then -u) averages out under regression.
@@ -246,9 +247,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = build_parser()
-    args = p.parse_args(argv)
+    args = build_parser().parse_args(argv)
+    with run_folder_lock(args.out, "distill"):  # one distillation per folder
+        return _distill(args)
 
+
+def _distill(args: argparse.Namespace) -> int:
     import torch
     from stable_baselines3 import PPO
 

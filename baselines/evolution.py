@@ -34,6 +34,7 @@ import numpy as np
 import yaml
 
 from baselines.atomic import append_jsonl, read_jsonl, write_text_atomically, written_atomically
+from baselines.run_lock import run_folder_lock
 
 __all__ = ["EvolutionSettings", "Population", "fitness", "evolve", "card", "save_model", "main"]
 
@@ -186,6 +187,11 @@ def _selection_score(population: Population, settings: EvolutionSettings, mean: 
 
 def evolve(settings: EvolutionSettings, seed: int, out: str, progress: bool = True) -> str:
     """Run (or go on with) the search in ``out``; returns the selected model's path."""
+    with run_folder_lock(out, "evolve"):  # one search per folder
+        return _evolve(settings, seed, out, progress)
+
+
+def _evolve(settings: EvolutionSettings, seed: int, out: str, progress: bool) -> str:
     import cma
     import torch
 

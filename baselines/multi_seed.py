@@ -62,8 +62,13 @@ def train_seed(model: str, out: str, seed: int) -> dict:
     cmd = ["confine", "train", "--recipe", model, "--seed", str(seed), "--run-dir", path, "--no-progress"]
     os.makedirs(path, exist_ok=True)
     t0 = time.perf_counter()
-    with open(os.path.join(path, "multi_seed.log"), "a") as log:
-        subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
+    log_path = os.path.join(path, "multi_seed.log")
+    with open(log_path, "a") as log:
+        code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT).returncode
+    if code != 0:  # the child's own words, not only its exit status
+        with open(log_path) as f:
+            tail = "".join(f.readlines()[-5:])
+        raise RuntimeError(f"seed {seed}: {' '.join(cmd)} exited with {code}; the end of {log_path}:\n{tail}")
     walls = [training_wall_s(os.path.join(path, stage.name)) if stage.kind == "train"
              else search_wall_s(os.path.join(path, stage.name)) for stage in load_recipe(model).stages
              if stage.kind in ("train", "evolve")]

@@ -21,6 +21,7 @@ import yaml
 
 from baselines.atomic import write_text_atomically, written_atomically
 from baselines.recipe_schema import MODELS, RECIPES, Recipe, Stage, load_recipe, recipe_names, train_settings
+from baselines.run_lock import run_folder_lock
 
 __all__ = ["MODELS", "RECIPES", "Recipe", "Stage", "load_recipe", "recipe_names", "run_recipe", "same_weights",
            "train_settings"]
@@ -40,7 +41,11 @@ def run_recipe(name: str, seed: int, run_dir: str | None = None, progress: bool 
     """Run (or resume) every stage of recipe ``name`` with ``seed``; returns ``run_dir/model.zip``."""
     recipe = load_recipe(name)
     run_dir = run_dir or os.path.join("runs", f"{recipe.name}_s{seed}")
-    os.makedirs(run_dir, exist_ok=True)
+    with run_folder_lock(run_dir, "recipe"):  # one recipe run per folder
+        return _run_stages(recipe, seed, run_dir, progress)
+
+
+def _run_stages(recipe: Recipe, seed: int, run_dir: str, progress: bool) -> str:
     built: dict[str, str] = {}
     for stage in recipe.stages:
         folder = os.path.join(run_dir, stage.name)

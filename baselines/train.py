@@ -40,6 +40,7 @@ import yaml
 from agents.sb3 import play_options
 from baselines.atomic import write_text_atomically, written_atomically
 from baselines.policy_kwargs import parse_policy_kwargs
+from baselines.run_lock import run_folder_lock
 from confine_env import registered_id
 
 ENV_ID = "confine_env/Confine-v0"
@@ -212,13 +213,26 @@ def train(request: RunRequest | None = None, resume: str | None = None, progress
           command: str | None = None) -> str:
     """Train and return the run folder: a new run for ``request``, or the run folder ``resume``
     continued from its last checkpoint with the settings it started with. See the module docstring."""
+    request = request or RunRequest()
+    if not resume and request.algo not in ALGOS:
+        raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {request.algo!r}")
+    with run_folder_lock(resume or _run_dir_of(request), "train"):  # one trainer per folder
+        return _train(request, resume, progress, command)
+
+
+def _run_dir_of(request: RunRequest) -> str:
+    base = request.base or BASES[request.algo]
+    return request.run_dir or os.path.join("runs", f"{request.algo}_{base}_s{request.seed}")
+
+
+def _train(request: RunRequest, resume: str | None, progress: bool, command: str | None) -> str:
     import torch
 
     torch.set_num_threads(1)  # about 20x faster than the default for small MLPs on 2 cores
     if resume:
         run_dir, config, resumed = *_resumed(resume), True
     else:
-        run_dir, config, resumed = _new_run(request or RunRequest())
+        run_dir, config, resumed = _new_run(request)
     with open(os.path.join(run_dir, "command.txt"), "a") as f:
         f.write((command or shlex.join(sys.argv)) + "\n")
     run = _build(run_dir, config, resumed=resumed)
@@ -257,7 +271,7 @@ def _new_run(request: RunRequest) -> tuple[str, dict, bool]:
     for key in ("eval_episodes", "checkpoint_every", "init_from"):
         if getattr(request, key) is not None:
             config[key] = getattr(request, key)
-    run_dir = request.run_dir or os.path.join("runs", f"{request.algo}_{base_name}_s{request.seed}")
+    run_dir = _run_dir_of(request)
     existed = os.path.exists(os.path.join(run_dir, "config.yml"))
     return start_run(run_dir, config), _resumed(run_dir)[1], existed
 

@@ -13,6 +13,7 @@ import os
 import shlex
 import sys
 
+from baselines.run_lock import RunFolderInUse
 from baselines.train import ALGOS, RunRequest, _parse_kv, train
 
 
@@ -67,6 +68,9 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = train(request, args.resume, not args.no_progress, command=command)
     except KeyboardInterrupt:
         return 130
+    except RunFolderInUse as e:  # not a defect of the code: a plain message, no traceback
+        print(f"confine train: {e}", file=sys.stderr)
+        return 1
     print(f"run folder: {run_dir}")
     return 0
 

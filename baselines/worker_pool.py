@@ -5,6 +5,12 @@ A :class:`~concurrent.futures.ProcessPoolExecutor`'s workers outlive a parent th
 job it holds, minutes of planner rollouts in a distillation, and the resumed run then shares the
 cores with them. Here every worker watches its parent's sentinel, which the operating system
 closes when the parent ends however it ends, and exits at once.
+
+With the "fork" start method a worker also holds the sentinel pipes of the workers forked before
+it, so the first one sees its parent's end only once the later ones have exited. Each of them
+watches too, so all end; a process forked beside the pool without a watcher would keep the
+earlier workers alive, which is why "spawn", whose children inherit no other descriptors, is the
+default.
 """
 
 from __future__ import annotations

@@ -84,16 +84,38 @@ def test_a_pool_needs_a_worker():
         process_pool(0)
 
 
+# the ways to start worker processes that would not watch their parent
+POOL_NAMES = {"ProcessPoolExecutor", "Pool", "Process"}
+POOL_MODULES = {"concurrent.futures", "concurrent.futures.process", "multiprocessing", "multiprocessing.pool"}
+
+
+def _pool_uses(source: str) -> list[int]:
+    """Lines that import a pool or process class, or name one through its module (any alias)."""
+    lines = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom) and node.module in POOL_MODULES:
+            lines += [node.lineno for alias in node.names if alias.name in POOL_NAMES]
+        elif isinstance(node, ast.Attribute) and node.attr in POOL_NAMES:
+            lines.append(node.lineno)  # multiprocessing.Pool(...), ctx.Process(...), futures.ProcessPoolExecutor
+    return lines
+
+
+@pytest.mark.parametrize("source", [
+    "from concurrent.futures import ProcessPoolExecutor as PPE",
+    "from concurrent.futures import ProcessPoolExecutor\nf = functools.partial(ProcessPoolExecutor, 2)",
+    "import multiprocessing\np = multiprocessing.get_context('spawn').Process(target=print)",
+    "import multiprocessing as mp\npool = mp.Pool(2)",
+    "import concurrent.futures as cf\npool = cf.ProcessPoolExecutor(2)",
+])
+def test_the_check_finds_a_pool_however_it_is_named(source):
+    assert _pool_uses(source)
+
+
 def test_no_module_starts_a_process_pool_of_its_own():
     """Every pool of worker processes is made by process_pool, so none outlives a killed run."""
     offenders = []
     for folder in ("confine_env", "agents", "baselines", "benchmarks", "tools"):
         for path in sorted((ROOT / folder).rglob("*.py")):
-            if path.name == "worker_pool.py":
-                continue
-            for node in ast.walk(ast.parse(path.read_text(), str(path))):
-                if isinstance(node, ast.Call):
-                    name = getattr(node.func, "id", getattr(node.func, "attr", ""))
-                    if name in ("ProcessPoolExecutor", "Pool"):
-                        offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+            if path.name != "worker_pool.py":
+                offenders += [f"{path.relative_to(ROOT)}:{line}" for line in _pool_uses(path.read_text())]
     assert offenders == []
