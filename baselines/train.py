@@ -254,9 +254,7 @@ def _new_run(request: RunRequest) -> tuple[str, dict, bool]:
     held this run (the same command again: it resumes from its last checkpoint)."""
     from baselines.recipe_schema import load_recipe
 
-    if request.algo not in ALGOS:
-        raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {request.algo!r}")
-    base_name = request.base or BASES[request.algo]
+    base_name = request.base or BASES[request.algo]  # train() has checked the algo
     base = load_recipe(base_name).train_stage()
     if base.get("algo", "ppo") != request.algo:
         raise ValueError(f"recipe {base_name!r} trains {base.get('algo', 'ppo')!r}, not {request.algo!r}")

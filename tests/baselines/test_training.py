@@ -371,3 +371,9 @@ def test_each_checkpoint_is_written_once_and_gsde_runs_say_they_resume_approxima
     assert sorted(written) == [1024, 2048] and len(set(written)) == len(written)
     sde = PPO("MlpPolicy", ConfineEnv(), use_sde=True, device="cpu", n_steps=64)
     assert not supports_exact_resume(sde) and supports_exact_resume(PPO("MlpPolicy", ConfineEnv(), device="cpu"))
+
+
+def test_an_unknown_algo_is_refused_before_any_folder_is_made(tmp_path):
+    with pytest.raises(ValueError, match=r"algo must be one of \['ppo', 'sac'\], got 'dqn'"):
+        train(RunRequest("dqn", run_dir=str(tmp_path / "run")), progress=False)
+    assert not (tmp_path / "run").exists()
