@@ -31,7 +31,7 @@ class RunFolderInUse(RuntimeError):
 
 
 @contextmanager
-def run_folder_lock(folder: str | os.PathLike, name: str = "run") -> Iterator[None]:
+def run_folder_lock(folder: str | os.PathLike, name: str) -> Iterator[None]:
     """Hold ``folder/.{name}.lock`` (made if missing) for the block, or raise :class:`RunFolderInUse`.
 
     Nested commands use other names (a recipe holds ``recipe``, its train stage ``train``), so that
