@@ -61,6 +61,7 @@ def train_seed(model: str, out: str, seed: int) -> dict:
     path = run_dir(out, seed)
     cmd = ["confine", "train", "--recipe", model, "--seed", str(seed), "--run-dir", path, "--no-progress"]
     os.makedirs(path, exist_ok=True)
+    found = os.path.exists(os.path.join(path, "model.config.yml"))  # finished before: no wall of this command's
     t0 = time.perf_counter()
     log_path = os.path.join(path, "multi_seed.log")
     with open(log_path, "a") as log:
@@ -69,12 +70,29 @@ def train_seed(model: str, out: str, seed: int) -> dict:
         with open(log_path) as f:
             tail = "".join(f.readlines()[-5:])
         raise RuntimeError(f"seed {seed}: {' '.join(cmd)} exited with {code}; the end of {log_path}:\n{tail}")
-    walls = [training_wall_s(os.path.join(path, stage.name)) if stage.kind == "train"
-             else search_wall_s(os.path.join(path, stage.name)) for stage in load_recipe(model).stages
-             if stage.kind in ("train", "evolve")]
-    wall = None if None in walls or not walls else sum(walls)
-    return {"seed": seed, "command": " ".join(cmd), "wall_s": time.perf_counter() - t0 if wall is None else wall,
-            "model": os.path.join(path, "model.zip")}
+    wall = recipe_wall_s(model, path)
+    if wall is None and not found:
+        wall = time.perf_counter() - t0
+    return {"seed": seed, "command": " ".join(cmd), "wall_s": wall, "model": os.path.join(path, "model.zip")}
+
+
+def recipe_wall_s(recipe: str, folder: str) -> float | None:
+    """The seconds a recipe's run trained, from its stages' own logs: training (TensorBoard),
+    evolution and distillation (their iterations' times), summed over every start or resume, and
+    through the recipes it runs as stages; a checkpoint selection is not counted. ``None`` when a
+    stage's log is missing (a run kept as its model and card only)."""
+    walls = []
+    for stage in load_recipe(recipe).stages:
+        stage_folder = os.path.join(folder, stage.name)
+        if stage.kind == "train":
+            walls.append(training_wall_s(stage_folder))
+        elif stage.kind == "evolve":
+            walls.append(search_wall_s(stage_folder))
+        elif stage.kind == "distill":
+            walls.append(distill_wall_s(stage_folder))
+        elif stage.kind == "recipe":
+            walls.append(recipe_wall_s(stage.options, stage_folder))
+    return None if None in walls or not walls else sum(walls)
 
 
 def n_leaders(model: str) -> int:
@@ -106,6 +124,17 @@ def search_wall_s(run_dir: str) -> float | None:
 
     log = Path(run_dir, "log.jsonl")
     return sum(row["wall_s"] for row in read_jsonl(log)) if log.exists() else None
+
+
+def distill_wall_s(run_dir: str) -> float | None:
+    """The seconds a distillation's iterations took (collection, fit and selection), summed over its
+    log; ``None`` without a log."""
+    from baselines.atomic import read_jsonl
+
+    log = Path(run_dir, "log.jsonl")
+    if not log.exists():
+        return None
+    return sum(row["collect_s"] + row["fit_s"] + row["select_s"] for row in read_jsonl(log))
 
 
 def _score(scored: dict, metric: str) -> float:
@@ -196,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         with open(record_path) as f:
             record = json.load(f)
         for run in record["per_seed"]:
-            wall = training_wall_s(os.path.join(run_dir(out, run["seed"]), "train"))
+            wall = recipe_wall_s(model, run_dir(out, run["seed"]))
             if wall is not None:
                 run["train_wall_s"] = wall
         record["aggregate"] = aggregate(record["per_seed"], record["baseline"], figure)
@@ -207,7 +236,8 @@ def main(argv: list[str] | None = None) -> int:
     with ThreadPoolExecutor(max_workers=max(1, args.parallel)) as pool:
         trained = list(pool.map(lambda s: train_seed(model, out, s), args.seeds))
     for t in trained:
-        print(f"seed {t['seed']}: {t['model']} ({t['wall_s']:.0f} s)", flush=True)
+        wall = "trained before; its wall is not in its folder" if t["wall_s"] is None else f"{t['wall_s']:.0f} s"
+        print(f"seed {t['seed']}: {t['model']} ({wall})", flush=True)
     m = n_leaders(model)
     specs = [t["model"] for t in trained] + [BASELINE, str(MODELS_DIR / f"{load_recipe(model).shipped}.zip")]
     with process_pool(max(1, args.parallel)) as pool:  # spawned: no forked torch or numba state

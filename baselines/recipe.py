@@ -4,7 +4,8 @@
 ``DIR`` (default ``runs/<name>_s<S>``), one folder per stage, and writes the model it builds as
 ``DIR/model.zip`` with its card ``DIR/model.config.yml`` (the env options the model acts in, how it
 was made, and the recipe's name and seed). Rerunning the same command resumes: a finished stage is
-not run again, a stopped one goes on from its last checkpoint or iteration. On the processor that
+not run again, a stopped one goes on from its last checkpoint or iteration, and a folder that holds
+the finished model and its card (all that ``results/seeds`` keeps of a run) runs nothing. On the processor that
 trained a shipped model, the card's seed rebuilds it bit for bit; ``confine train`` says whether
 the weights are identical.
 
@@ -46,6 +47,17 @@ def run_recipe(name: str, seed: int, run_dir: str | None = None, progress: bool 
 
 
 def _run_stages(recipe: Recipe, seed: int, run_dir: str, progress: bool) -> str:
+    model = os.path.join(run_dir, "model.zip")
+    card_path = os.path.join(run_dir, "model.config.yml")
+    if os.path.exists(model) and os.path.exists(card_path):  # the card is written last: the run finished
+        with open(card_path) as f:
+            made = yaml.safe_load(f) or {}
+        if (made.get("recipe"), made.get("seed")) != (recipe.name, seed):
+            raise ValueError(f"{run_dir} holds the model of recipe {made.get('recipe')!r}, seed {made.get('seed')!r}, "
+                             f"not of recipe {recipe.name!r}, seed {seed}: give another run folder")
+        # a kept model without its stages' folders (a fresh clone of results/seeds) is finished too
+        print(f"recipe {recipe.name}, seed {seed}: finished ({model}); nothing runs again", flush=True)
+        return model
     built: dict[str, str] = {}
     for stage in recipe.stages:
         folder = os.path.join(run_dir, stage.name)
@@ -54,10 +66,9 @@ def _run_stages(recipe: Recipe, seed: int, run_dir: str, progress: bool) -> str:
     last = built[recipe.stages[-1].name]
     card = dict(_card_of(last))
     card.update({"recipe": recipe.name, "seed": seed})
-    model = os.path.join(run_dir, "model.zip")
     with written_atomically(model) as tmp:
         shutil.copy(last, tmp)
-    write_text_atomically(os.path.join(run_dir, "model.config.yml"), yaml.safe_dump(card, sort_keys=False))
+    write_text_atomically(card_path, yaml.safe_dump(card, sort_keys=False))
     return model
 
 

@@ -29,3 +29,27 @@ def test_a_seed_without_r50_counts_as_zero_not_as_missing():
     per_seed = [{"success": 0.1, "r50": None}, {"success": 0.9, "r50": 0.3}, {"success": 0.8, "r50": 0.2}]
     agg = aggregate(per_seed, {"success": 0.3, "r50": 0.118})
     assert agg["r50"]["mean"] == pytest.approx(0.5 / 3)
+
+
+def test_a_runs_wall_sums_its_stages_logs_through_nested_recipes(tmp_path):
+    """ppo_m3's run: the PPO stage (inside the nested recipe ppo_m3_ppo) from its TensorBoard
+    events, the distillation from its iterations' times; a run kept without its logs has none."""
+    pytest.importorskip("tensorboard")
+    import time
+
+    from torch.utils.tensorboard import SummaryWriter
+
+    from baselines.atomic import append_jsonl
+    from baselines.multi_seed import recipe_wall_s
+
+    assert recipe_wall_s("ppo_m3", str(tmp_path)) is None  # the model and card only
+    writer = SummaryWriter(str(tmp_path / "student" / "train" / "tb" / "PPO_1"))
+    start = time.time()
+    writer.add_scalar("rollout/ep_rew_mean", 0.0, 0, walltime=start + 1.0)
+    writer.add_scalar("rollout/ep_rew_mean", 1.0, 1, walltime=start + 301.0)
+    writer.close()
+    assert recipe_wall_s("ppo_m3", str(tmp_path)) is None  # the distillation's log is missing
+    (tmp_path / "distill").mkdir()
+    for collect, fit, select in ((100.0, 10.0, 5.0), (90.0, 20.0, 5.0)):
+        append_jsonl(tmp_path / "distill" / "log.jsonl", {"collect_s": collect, "fit_s": fit, "select_s": select})
+    assert recipe_wall_s("ppo_m3", str(tmp_path)) == pytest.approx(301.0 + 230.0, abs=1.0)

@@ -146,8 +146,17 @@ def test_a_staged_recipe_rebuilds_bit_for_bit_resumes_and_writes_its_card(tmp_pa
     stamp = os.path.getmtime(tmp_path / "a" / "ppo" / "model.zip")
     capsys.readouterr()
     again = run_recipe(path, seed=3, run_dir=str(tmp_path / "a"), progress=False)  # finished: nothing runs again
-    assert "already trained" in capsys.readouterr().out
+    assert "nothing runs again" in capsys.readouterr().out
     assert os.path.getmtime(tmp_path / "a" / "ppo" / "model.zip") == stamp and same_weights(again, first) == []
+    # what results/seeds keeps of a run, the model and its card, is a finished run too
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    for name in ("model.zip", "model.config.yml"):
+        (kept / name).write_bytes((tmp_path / "a" / name).read_bytes())
+    assert run_recipe(path, seed=3, run_dir=str(kept), progress=False) == str(kept / "model.zip")
+    assert sorted(os.listdir(kept)) == [".recipe.lock", "model.config.yml", "model.zip"]  # no stage ran
+    with pytest.raises(ValueError, match=r"recipe 'tiny', seed 3, not of recipe 'tiny', seed 4"):
+        run_recipe(path, seed=4, run_dir=str(kept), progress=False)
 
 
 def test_the_other_trainers_read_the_recipe_and_not_defaults_of_their_own():
