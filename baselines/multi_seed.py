@@ -31,7 +31,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -61,8 +60,6 @@ def train_seed(model: str, out: str, seed: int) -> dict:
     path = run_dir(out, seed)
     cmd = ["confine", "train", "--recipe", model, "--seed", str(seed), "--run-dir", path, "--no-progress"]
     os.makedirs(path, exist_ok=True)
-    found = os.path.exists(os.path.join(path, "model.config.yml"))  # finished before: no wall of this command's
-    t0 = time.perf_counter()
     log_path = os.path.join(path, "multi_seed.log")
     with open(log_path, "a") as log:
         code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT).returncode
@@ -70,10 +67,9 @@ def train_seed(model: str, out: str, seed: int) -> dict:
         with open(log_path) as f:
             tail = "".join(f.readlines()[-5:])
         raise RuntimeError(f"seed {seed}: {' '.join(cmd)} exited with {code}; the end of {log_path}:\n{tail}")
-    wall = recipe_wall_s(model, path)
-    if wall is None and not found:
-        wall = time.perf_counter() - t0
-    return {"seed": seed, "command": " ".join(cmd), "wall_s": wall, "model": os.path.join(path, "model.zip")}
+    # from the stages' logs, not this command's clock: a run found finished took no time here
+    return {"seed": seed, "command": " ".join(cmd), "wall_s": recipe_wall_s(model, path),
+            "model": os.path.join(path, "model.zip")}
 
 
 def recipe_wall_s(recipe: str, folder: str) -> float | None:
@@ -236,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     with ThreadPoolExecutor(max_workers=max(1, args.parallel)) as pool:
         trained = list(pool.map(lambda s: train_seed(model, out, s), args.seeds))
     for t in trained:
-        wall = "trained before; its wall is not in its folder" if t["wall_s"] is None else f"{t['wall_s']:.0f} s"
+        wall = "its stages' logs are not in its folder" if t["wall_s"] is None else f"{t['wall_s']:.0f} s"
         print(f"seed {t['seed']}: {t['model']} ({wall})", flush=True)
     m = n_leaders(model)
     specs = [t["model"] for t in trained] + [BASELINE, str(MODELS_DIR / f"{load_recipe(model).shipped}.zip")]
