@@ -91,6 +91,31 @@ def recipe_wall_s(recipe: str, folder: str) -> float | None:
     return None if None in walls or not walls else sum(walls)
 
 
+def cores_per_run(recipe: str) -> int:
+    """The cores one run of ``recipe`` keeps busy at once: a distillation's worker processes or its
+    fit's torch threads (the distillation defaults where a stage leaves them out), through the
+    recipes it runs as stages; 1 for PPO and evolution, which run in one process."""
+    from baselines import distill
+
+    defaults = load_recipe(distill.DEFAULTS_RECIPE).stage("distill").options
+    cores = 1
+    for stage in load_recipe(recipe).stages:
+        if stage.kind == "distill":
+            options = {**defaults, **stage.options}
+            cores = max(cores, int(options["workers"]), int(options["fit_threads"]))
+        elif stage.kind == "recipe":
+            cores = max(cores, cores_per_run(stage.options))
+    return cores
+
+
+def trainings_side_by_side(recipe: str, cores: int) -> int:
+    """How many seeds of ``recipe`` train at once on ``cores`` cores: as many as fit. Runs that
+    together ask for more cores than there are slow each other down far more than in proportion
+    (torch's fit threads wait on each other; the research log has the numbers), so a run that
+    fills the cores runs alone."""
+    return max(1, cores // cores_per_run(recipe))
+
+
 def n_leaders(model: str) -> int:
     """The leaders of the shipped model's card."""
     from agents.sb3 import model_env_kwargs
@@ -203,7 +228,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--model", required=True, choices=MODELS, help="a shipped model's recipe")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
-    p.add_argument("--parallel", type=int, default=2, help="trainings, then scorings, side by side (2 on 2 cores)")
+    p.add_argument("--parallel", type=int, default=2,
+                   help="cores: trainings side by side (as many as fit in them), then scorings")
     p.add_argument("--out", default=None, help="run folders (default results/seeds/<model>)")
     p.add_argument("--record", default=None, help="the record (default results/records/seeds_<model>.json)")
     p.add_argument("--aggregate-only", action="store_true",
@@ -229,7 +255,11 @@ def main(argv: list[str] | None = None) -> int:
         write_record(record_path, record)
         print(f"re-aggregated {record_path}; wrote {figure}")
         return 0
-    with ThreadPoolExecutor(max_workers=max(1, args.parallel)) as pool:
+    side_by_side = trainings_side_by_side(model, max(1, args.parallel))
+    if side_by_side < args.parallel:
+        print(f"{model}: one run keeps {cores_per_run(model)} cores busy, so {side_by_side} seed(s) train at once",
+              flush=True)
+    with ThreadPoolExecutor(max_workers=side_by_side) as pool:
         trained = list(pool.map(lambda s: train_seed(model, out, s), args.seeds))
     for t in trained:
         wall = "its stages' logs are not in its folder" if t["wall_s"] is None else f"{t['wall_s']:.0f} s"

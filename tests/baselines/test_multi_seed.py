@@ -53,3 +53,15 @@ def test_a_runs_wall_sums_its_stages_logs_through_nested_recipes(tmp_path):
     for collect, fit, select in ((100.0, 10.0, 5.0), (90.0, 20.0, 5.0)):
         append_jsonl(tmp_path / "distill" / "log.jsonl", {"collect_s": collect, "fit_s": fit, "select_s": select})
     assert recipe_wall_s("ppo_m3", str(tmp_path)) == pytest.approx(301.0 + 230.0, abs=1.0)
+
+
+def test_a_run_that_fills_the_cores_trains_alone():
+    """ppo_distilled's distillation uses two workers and two fit threads, ppo_m3's (inside no
+    nested recipe) two workers; PPO and evolution one process."""
+    from baselines.multi_seed import cores_per_run, trainings_side_by_side
+
+    assert [cores_per_run(r) for r in ("ppo_case1", "es_scratch", "ppo_m3", "ppo_distilled")] == [1, 1, 2, 2]
+    assert trainings_side_by_side("ppo_case1", 2) == 2
+    assert trainings_side_by_side("ppo_distilled", 2) == 1
+    assert trainings_side_by_side("ppo_distilled", 1) == 1  # never none
+    assert trainings_side_by_side("ppo_distilled", 4) == 2
