@@ -230,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr", type=float, default=d["lr"])
     p.add_argument("--batch", type=int, default=d["batch"])
     p.add_argument("--fit-threads", type=int, default=d["fit_threads"],
-                   help="torch threads of the regression (the performance page has their cost)")
+                   help="torch threads of the regression (docs/planning.md has their cost)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=d["workers"],
                    help="processes that collect the radius groups (the data do not depend on it)")

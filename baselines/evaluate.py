@@ -189,7 +189,7 @@ def suite_policies() -> list[str]:
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     p = parser or argparse.ArgumentParser(prog="confine evaluate", description=__doc__.splitlines()[0])
     p.add_argument("policies", nargs="*",
-                   help="policy specs (default: open_loop:cw, open_loop:ccw, ppo_case1, ppo_generalist)")
+                   help="policy specs (default: open_loop:cw, open_loop:ccw, ppo_case1, ppo_generalist, es_scratch)")
     p.add_argument("--scenario", default="case1")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--seed", type=int, default=10_000, help="first env seed (held out from training)")

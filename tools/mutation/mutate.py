@@ -97,7 +97,8 @@ TARGETS: dict[str, Target] = {
                                                   "tests/agents/test_policy_spec.py")),
     "agents/loading.py": Target(("tests/agents/test_loading.py", "tests/agents/test_policy_spec.py",
                                  "tests/baselines/test_evaluate.py", "tests/baselines/test_training.py",
-                                 "--deselect", "tests/baselines/test_training.py::test_resume_after_kill",
+                                 "--deselect", "tests/baselines/test_training.py::"
+                                 "test_a_killed_or_interrupted_run_resumes_to_the_uninterrupted_runs_models",
                                  "--deselect", "tests/baselines/test_training.py::test_rl_zoo3_tiny_run")),
     "agents/spec.py": Target(("tests/agents/test_loading.py", "tests/agents/test_policy_spec.py",
                               "tests/baselines/test_evaluate.py")),
