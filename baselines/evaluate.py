@@ -204,25 +204,28 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
                    help="run the held-out variants of baselines/generalization.py instead (open loop + POLICIES)")
     p.add_argument("--variant", action="append", default=None, help="with --suite: only this variant, repeatable")
     p.add_argument("--record", default=None, metavar="PATH",
-                   help="also write the run's record here (results/records/evaluate.json renders the README's table)")
+                   help="also write the run's record here (results/records/evaluate.json renders the README's "
+                        "table; with --suite, results/records/suite_generalization.json the suite's)")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.suite and args.record:
-        raise SystemExit("confine evaluate: --record writes the single-scenario table's record; the suite keeps "
-                         "its own results.jsonl (drop --record or --suite)")
+    command = "confine evaluate " + shlex.join(sys.argv[1:] if argv is None else argv)
+    started = provenance(command.strip()) if args.record else None  # the code that ran is the one at the start
     if args.suite:
+        from dataclasses import asdict
+
         from baselines.generalization import format_suite_table, run_suite
 
         out = "results/generalization" if args.out == "results/evaluate" else args.out
         rows = run_suite(args.policies or suite_policies(), args.episodes, args.seed, out, args.variant)
+        if args.record:
+            write_record(args.record, {**started, "suite": args.suite, "episodes": args.episodes, "seed": args.seed,
+                                       "rows": [asdict(r) for r in rows]})
         print(f"\n{format_suite_table(rows)}\n\n{args.episodes} episodes per variant and policy, env seeds "
               f"{args.seed}..{args.seed + args.episodes - 1}; results in {out}/")
         return 0
-    command = "confine evaluate " + shlex.join(sys.argv[1:] if argv is None else argv)
-    started = provenance(command.strip()) if args.record else None  # the code that ran is the one at the start
     extra = {"n_leaders": args.n_leaders} if args.n_leaders > 1 else {}
     if args.horizon is not None:
         extra["horizon"] = args.horizon

@@ -9,7 +9,9 @@ Definition as the success criterion and a Wilson 95% interval.
 A policy whose observation does not fit a variant (a plain-encoded model trained on N = 3, on a
 variant with another N) is reported as not applicable rather than run. Each finished (variant,
 policy) pair is appended to ``results.jsonl`` at once, so an interrupted suite resumes where it
-stopped; ``table.md`` and ``suite.png`` are written from all recorded pairs.
+stopped; a recorded pair counts only for the same episodes, env seeds and model files (their
+SHA-256), so a rerun with another seed or a model trained again plays it anew. ``table.md`` and
+``suite.png`` are written from all recorded pairs.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from dataclasses import asdict, dataclass, field
 from baselines.atomic import append_jsonl, read_jsonl, write_text_atomically
 from confine_env.core.trajectories import Line, Waypoints
 
-__all__ = ["Variant", "SUITE", "run_suite", "format_suite_table", "plot_suite"]
+__all__ = ["Variant", "SUITE", "SuiteRow", "run_suite", "format_suite_table", "plot_suite", "policy_digest"]
 
 _CASE1_T = 40.0 * math.pi
 _LINE = Line((2.0, 0.0), (2.0 + 4.0 * math.pi, 0.0))  # as long as Case 1's circle, from its start
@@ -67,6 +69,8 @@ class SuiteRow:
     success_rate: float | None  # None: the policy's observation does not fit the variant
     success_ci_low: float | None = None
     success_ci_high: float | None = None
+    seed: int | None = None  # the first env seed of the episodes
+    digest: str | None = None  # the policy's files (:func:`policy_digest`); None for the open loop
 
 
 def _fits(policy, scenario) -> bool:
@@ -87,6 +91,22 @@ def _label(spec: str) -> str:
     return spec
 
 
+def policy_digest(spec: str) -> str | None:
+    """The SHA-256 of the files a policy spec names (a model and its card, also inside ``plan:``),
+    ``None`` when it names none (the open loop)."""
+    import hashlib
+    import re
+
+    digest, found = hashlib.sha256(), False
+    for part in re.split(r"[:,]", spec):
+        for path in (part, os.path.splitext(part)[0] + ".config.yml"):
+            if part and os.path.isfile(path):
+                with open(path, "rb") as f:
+                    digest.update(f.read())
+                found = True
+    return digest.hexdigest() if found else None
+
+
 def _run_one(variant: Variant, spec: str, episodes: int, seed: int) -> SuiteRow:
     from agents.loading import load_policy, policy_env_kwargs
     from baselines.rollouts import run_episodes
@@ -97,11 +117,11 @@ def _run_one(variant: Variant, spec: str, episodes: int, seed: int) -> SuiteRow:
     label = _label(spec)
     scenario = make_scenario(**kwargs)
     if not _fits(load_policy(spec, scenario), scenario):
-        return SuiteRow(variant.name, label, 0, None)
+        return SuiteRow(variant.name, label, 0, None, seed=seed, digest=policy_digest(spec))
     per, _, _ = run_episodes(spec, kwargs, episodes, seed)
     wins = int(per["success"].sum())
     lo, hi = wilson_interval(wins, episodes)
-    return SuiteRow(variant.name, label, episodes, wins / episodes, lo, hi)
+    return SuiteRow(variant.name, label, episodes, wins / episodes, lo, hi, seed, policy_digest(spec))
 
 
 def run_suite(policies: list[str], episodes: int = 200, seed: int = 10_000, out: str = "results/generalization",
@@ -117,13 +137,13 @@ def run_suite(policies: list[str], episodes: int = 200, seed: int = 10_000, out:
     if os.path.exists(record):
         for line in read_jsonl(record):
             r = SuiteRow(**line)
-            if r.episodes in (0, episodes):
-                done[(r.variant, r.policy)] = r
+            if r.episodes in (0, episodes) and r.seed == seed:
+                done[(r.variant, r.policy, r.digest)] = r
     rows = []
     for v in chosen:
         for spec in [OPEN_LOOP, *policies]:
             label = _label(spec)
-            row = done.get((v.name, label))
+            row = done.get((v.name, label, policy_digest(spec)))
             if row is None:
                 row = _run_one(v, spec, episodes, seed)
                 append_jsonl(record, asdict(row))  # at once: an interrupted suite keeps every finished pair

@@ -145,6 +145,16 @@ def render_evaluate(record: dict, view: str | None = None) -> str:
             f"{seed + n - 1}). " + _recorded_by(record) + "\n")
 
 
+def render_suite(record: dict, view: str | None = None) -> str:
+    """``confine evaluate --suite``'s table: success per variant and policy, on the same episodes."""
+    from baselines.generalization import SuiteRow, format_suite_table
+
+    rows = [SuiteRow(**row) for row in record["rows"]]
+    seed, n = record["seed"], record["episodes"]
+    return (format_suite_table(rows) + "\n\n" + f"{n} episodes per variant and policy (env seeds {seed}.."
+            f"{seed + n - 1}); n/a: the policy cannot read the variant's observation. " + _recorded_by(record) + "\n")
+
+
 def render_leaderboard(record: dict, view: str | None = None) -> str:
     """``confine benchmark``'s scorecard of every leader, then, for the learned ones trained over
     several seeds, the IQM of their seeds beside the shipped model (from the ``seeds_`` records);
@@ -230,7 +240,7 @@ def render_curves(record: dict, view: str | None = None) -> str:
 
 RENDERERS = {"leaderboard": render_leaderboard, "fault_injection": render_fault_injection, "soak": render_soak,
              "accuracy": render_accuracy, "seeds_": render_multi_seed, "work_precision": render_work_precision,
-             "bench": render_bench, "evaluate": render_evaluate, "curves_": render_curves}
+             "bench": render_bench, "evaluate": render_evaluate, "curves_": render_curves, "suite_": render_suite}
 
 
 def render(name: str, view: str | None = None) -> str:
