@@ -139,11 +139,13 @@ def run_suite(policies: list[str], episodes: int = 200, seed: int = 10_000, out:
             r = SuiteRow(**line)
             if r.episodes in (0, episodes) and r.seed == seed:
                 done[(r.variant, r.policy, r.digest)] = r
+    specs = [OPEN_LOOP, *policies]
+    digests = {spec: policy_digest(spec) for spec in specs}  # once per spec, not per variant
     rows = []
     for v in chosen:
-        for spec in [OPEN_LOOP, *policies]:
+        for spec in specs:
             label = _label(spec)
-            row = done.get((v.name, label, policy_digest(spec)))
+            row = done.get((v.name, label, digests[spec]))
             if row is None:
                 row = _run_one(v, spec, episodes, seed)
                 append_jsonl(record, asdict(row))  # at once: an interrupted suite keeps every finished pair
